@@ -35,7 +35,7 @@ TEST_TARGETS += test-hostboard
 
 # ---- AVR: flash per module, static RAM, cycles -----------------------------
 DEVICE_MODULES := ifit_engine ifit_shell ifit_device ifit_dev_out ifit_dev_cmd ifit_dev_cal ifit_dev_calc \
-  ifit_dev_stream ifit_heading ifit_text
+  ifit_dev_stream ifit_dev_motioncal ifit_heading ifit_text
 DEVICE_AVR_FLAGS = -mmcu=$(1) -DF_CPU=16000000L -std=c99 -Os -Wall -Wextra -Werror \
   -ffunction-sections -fdata-sections -Ilib/ironfit/src
 DEVICE_AVR_OBJS := $(patsubst %,$(DEVICE_DIR)/avr328/%.o,$(DEVICE_MODULES))

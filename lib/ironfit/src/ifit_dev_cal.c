@@ -20,7 +20,7 @@
 
 static uint8_t cal_saved(const ifit_device *dev) { return (dev->flags & IFIT_DEV_F_SAVED) != 0u; }
 
-static void set_saved(ifit_device *dev, uint8_t saved) {
+void ifit_dev_set_saved(ifit_device *dev, uint8_t saved) {
   dev->flags = saved ? (uint8_t)(dev->flags | IFIT_DEV_F_SAVED)
                      : (uint8_t)(dev->flags & ~IFIT_DEV_F_SAVED);
 }
@@ -28,7 +28,7 @@ static void set_saved(ifit_device *dev, uint8_t saved) {
 void ifit_dev_set_identity(ifit_device *dev) {
   memset(&dev->cal, 0, sizeof dev->cal);
   dev->cal.a_inv[0] = dev->cal.a_inv[4] = dev->cal.a_inv[8] = 1.0f;  /* cal get prints it */
-  set_saved(dev, 0);
+  ifit_dev_set_saved(dev, 0);
 }
 
 /* " saved=yes seq=S" or " saved=no". */
@@ -49,7 +49,7 @@ void ifit_dev_cal_fields(const ifit_device *dev, const ifit_record *r, uint8_t s
 
 void ifit_dev_cal_boot(ifit_device *dev) {
   if (ifit_rec_load(dev->io->store, &dev->cal) == IFIT_REC_OK) {
-    set_saved(dev, 1);
+    ifit_dev_set_saved(dev, 1);
   } else {
     ifit_dev_set_identity(dev);
   }
@@ -61,7 +61,7 @@ void ifit_dev_cal_boot(ifit_device *dev) {
  * unless the save kept it and it loads back as the newest record. The save
  * reads back every byte it writes (ifit_rec_save), so a kept record is the
  * one asked for; loading it gives its sequence number. */
-static uint8_t save_verified(const ifit_device *dev, ifit_record *r) {
+uint8_t ifit_dev_save_verified(const ifit_device *dev, ifit_record *r) {
   ifit_record back;
   if (ifit_rec_save(dev->io->store, r) != IFIT_REC_OK ||
       ifit_rec_load(dev->io->store, &back) != IFIT_REC_OK) {
@@ -149,12 +149,12 @@ static IFIT_NOINLINE void finish(ifit_device *dev, const ifit_result *res, uint8
     x.why = ifit_rec_validate(&x.rec);
     x.saved = dev->set.autosave;
     if (x.why == IFIT_REC_OK && x.saved) {
-      x.eeprom = save_verified(dev, &x.rec);
+      x.eeprom = ifit_dev_save_verified(dev, &x.rec);
     }
     x.good = (x.why | x.eeprom) == 0u;
     if (x.good) {
       dev->cal = x.rec;
-      set_saved(dev, x.saved);
+      ifit_dev_set_saved(dev, x.saved);
     }
   }
   ifit_dev_print(dev, event ? EVENT_LINE : RESULT_LINES, &x);
@@ -259,7 +259,7 @@ IFIT_DEV_CMD(ifit_dev_cmd_cal_store) {
         return IFIT_ERR_NOTHING_TO_SAVE;
       }
       rec = dev->cal;
-      if (save_verified(dev, &rec) != 0u) {
+      if (ifit_dev_save_verified(dev, &rec) != 0u) {
         return IFIT_ERR_EEPROM;
       }
       ok = IFIT_P("ok saved seq=" F_U16 R_SEQ "\n");
@@ -270,7 +270,7 @@ IFIT_DEV_CMD(ifit_dev_cmd_cal_store) {
       ok = IFIT_P("ok loaded seq=" F_U16 R_SEQ "\n");
     }
     dev->cal = rec;  /* saved: the same numbers, and the stored sequence number */
-    set_saved(dev, 1);
+    ifit_dev_set_saved(dev, 1);
   }
   ifit_dev_print(dev, ok, &rec);
   return 0;
@@ -297,7 +297,7 @@ IFIT_DEV_CMD(ifit_dev_cmd_cal_set) {
     return IFIT_DEV_REPLIED;
   }
   dev->cal = rec;
-  set_saved(dev, 0);
+  ifit_dev_set_saved(dev, 0);
   ifit_dev_print(dev, IFIT_P("ok set\n"), NULL);
   return 0;
 }

@@ -38,7 +38,7 @@ static uint8_t listed(uint8_t key, uint8_t value) {
  * and the highest value, the lowest little-endian int16, the highest uint16. */
 static const uint8_t NAME_KINDS[][3] IFIT_FLASH = {
   {NAMES_MODEL, 5, 0}, {NAMES_MODEL + 1u, 4, 1}, {NAMES_HOST, 1, 1},
-  {NAMES_KIND + 1u, 4, IFIT_DEV_STREAM_RAW}, {NAMES_KEY, 5, 0},
+  {NAMES_KIND + 1u, 5, IFIT_DEV_STREAM_RAW}, {NAMES_KEY, 5, 0},
 };
 static const uint8_t RANGES[][4] IFIT_FLASH = {
   {0, 0, 0xFF, 0xFF}, {0x00, 0x80, 0xFF, 0x7F}, {2, 0, 12, 0}, {1, 0, 255, 0}, {0, 0, 255, 0},
@@ -98,6 +98,7 @@ IFIT_DEV_CMD(ifit_dev_cmd_basic) {
   const char *ok = IFIT_P("ok pong\n");
   if (id == IFIT_CMD_STOP) {
     dev->stream_kind = IFIT_DEV_STREAM_NONE;
+    ifit_dev_mc_remember(dev);
     ok = IFIT_P("ok stopped\n");
   } else if (id == IFIT_CMD_HELP) {
     for (uint8_t row = 0; row < IFIT_SHELL_USAGE_ROWS; row++) {
@@ -142,15 +143,18 @@ IFIT_DEV_CMD(ifit_dev_cmd_stream) {
   if (a[1].i > max_hz) {
     return IFIT_ERR_BAD_ARGS;
   }
-  if (a[0].i != IFIT_DEV_STREAM_RAW && !ifit_dev_has_cal(dev)) {
+  const uint8_t kind = (uint8_t)a[0].i;
+  if (kind != IFIT_DEV_STREAM_RAW && kind != IFIT_DEV_STREAM_MOTIONCAL && !ifit_dev_has_cal(dev)) {
     return IFIT_ERR_NO_CAL;
   }
   if (dev->sensor.status != 0u) {
     return IFIT_ERR_SENSOR;
   }
-  dev->stream_kind = (uint8_t)a[0].i;
+  dev->stream_kind = kind;
   dev->stream_rate = (uint8_t)(a[1].i != 0 ? a[1].i : (STREAM_DEFAULT_HZ < max_hz ? STREAM_DEFAULT_HZ : max_hz));
   dev->flags = (uint8_t)((dev->flags | IFIT_DEV_F_STREAM_SYNC) & ~IFIT_DEV_F_LOST);
+  dev->mc_len = 0;
+  ifit_dev_mc_remember(dev);  /* a MotionCal stream resumes after a reset */
   return ok_line(dev, IFIT_P("ok streaming kind=" F_NAME AT0 N_KIND " rate=" F_U8 "\x01" "\n"),
                  &dev->stream_kind);
 }

@@ -80,7 +80,7 @@ void ifit_dev_set_identity(ifit_device *dev);
 extern const char ifit_dev_sub_report[];
 extern const char ifit_dev_sub_tail[];
 /* Name lists for F_NAME. */
-#define N_MODEL     "\x97"  /* auto sphere axis full planar (IFIT_MODEL_*) */
+#define N_MODEL     "\x98"  /* auto sphere axis full planar (IFIT_MODEL_*) */
 #define N_STATUS    "\x01"  /* ifit_status_name */
 #define N_RECST     "\x02"  /* ifit_rec_status_name */
 #define N_STATE     "\x03"  /* ifit_engine_state_name */
@@ -99,11 +99,11 @@ extern const char ifit_dev_sub_tail[];
 #define N_BRANCH    "\x83"  /* lg frobenius */
 #define N_REASON    "\x85"  /* requested coplanar bic */
 #define N_ENGSRC    "\x88"  /* sensor host (IFIT_ENG_SRC_*) */
-#define N_KIND      "\x8A"  /* - raw cal unit heading (IFIT_DEV_STREAM_*) */
-#define N_KEY       "\x8F"  /* mag_fs mag_odr accel_fs autosave progress */
+#define N_KIND      "\x8A"  /* - raw cal unit heading motioncal (IFIT_DEV_STREAM_*) */
+#define N_KEY       "\x90"  /* mag_fs mag_odr accel_fs autosave progress */
 #define NAMES_KIND 10u      /* the same positions as numbers, for lookups */
-#define NAMES_MODEL 23u
-#define NAMES_KEY  15u
+#define NAMES_MODEL 24u
+#define NAMES_KEY  16u
 #define NAMES_HOST 9u
 
 /* Offsets (checked against offsetof in ifit_dev_out.c). ifit_record: */
@@ -182,7 +182,7 @@ typedef uint8_t (*ifit_dev_cmd)(ifit_device *dev, const ifit_arg *a, uint8_t arg
 #define A_MODEL    "\x01"  /* auto sphere axis full planar */
 #define A_FITMODEL "\x02"  /* sphere axis full planar */
 #define A_HOST     "\x03"  /* the word `host`: 1 */
-#define A_KIND     "\x04"  /* raw cal unit heading: IFIT_DEV_STREAM_* */
+#define A_KIND     "\x04"  /* raw cal unit heading motioncal: IFIT_DEV_STREAM_* */
 #define A_KEY      "\x05"  /* a setting: its index */
 #define A_F32      "\x06"  /* float */
 #define A_U16      "\x07"  /* 0..65535 */
@@ -214,6 +214,28 @@ void ifit_dev_cal_boot(ifit_device *dev);
 /* The engine reached its target: solve (on `work`, see ifit_engine_stop)
  * and send `! cal done` / `! cal failed`. */
 void ifit_dev_cal_finish_event(ifit_device *dev, void *work);
+
+/* Stores *r (r->seq becomes its sequence number); 0, or IFIT_ERR_EEPROM
+ * unless the save kept it and it loads back as the newest record. */
+uint8_t ifit_dev_save_verified(const ifit_device *dev, ifit_record *r);
+/* Marks the calibration in use as the stored one (1) or not (0). */
+void ifit_dev_set_saved(ifit_device *dev, uint8_t saved);
+
+/* ---- MotionCal mode (ifit_dev_motioncal.c) -------------------------------- */
+#define IFIT_DEV_MC_PACKET 68u  /* bytes of MotionCal's calibration packet */
+#define IFIT_DEV_MC_RELEASE 0x01u  /* ifit_dev_mc_byte: a held 117 is text: the shell gets it first */
+#define IFIT_DEV_MC_TAKEN   0x02u  /* ... this byte is part of a candidate packet: not for the shell */
+/* One received byte, in MotionCal mode: IFIT_DEV_MC_* bits. A complete
+ * packet with a good CRC is converted, validated, used, stored and echoed. */
+uint8_t ifit_dev_mc_byte(ifit_device *dev, uint8_t c);
+/* The `Raw:` line of one sample. */
+void ifit_dev_mc_line(const ifit_device *dev, const int16_t mag[3], const int16_t accel[3]);
+/* The `Cal1:` and `Cal2:` lines of the calibration in use. */
+void ifit_dev_mc_echo(const ifit_device *dev);
+/* Stores in EEPROM whether the stream is MotionCal's (to resume it at boot). */
+void ifit_dev_mc_remember(const ifit_device *dev);
+/* At boot: resumes a remembered MotionCal stream. */
+void ifit_dev_mc_boot(ifit_device *dev);
 
 /* ---- stream (ifit_dev_stream.c) ----------------------------------------- */
 /* The `s` line of the current kind for one sample, if it is due. */

@@ -54,12 +54,12 @@ static const char NAMES[] IFIT_FLASH =
     "lg\0frobenius\0"                                   /* 3: branches */
     "requested\0coplanar\0bic\0"                        /* 5: reasons */
     "sensor\0host\0"                                    /* 8: collection sources */
-    "-\0raw\0cal\0unit\0heading\0"                      /* 10: stream kinds */
-    "mag_fs\0mag_odr\0accel_fs\0autosave\0progress\0"   /* 15: settings */
-    "3.125\0" "6.25\0" "12.5\0"                        /* 20: data rates 3, 6, 12 */
-    "auto\0sphere\0axis\0full\0planar";                /* 23: models (IFIT_MODEL_*) */
-#define NAMES_ODR 20u
-#define NAMES_COUNT 28u
+    "-\0raw\0cal\0unit\0heading\0motioncal\0"          /* 10: stream kinds */
+    "mag_fs\0mag_odr\0accel_fs\0autosave\0progress\0"   /* 16: settings */
+    "3.125\0" "6.25\0" "12.5\0"                        /* 21: data rates 3, 6, 12 */
+    "auto\0sphere\0axis\0full\0planar";                /* 24: models (IFIT_MODEL_*) */
+#define NAMES_ODR 21u
+#define NAMES_COUNT 29u
 
 typedef const char *(*name_fn)(uint8_t);
 static const name_fn NAME_FNS[] IFIT_FLASH = {

@@ -132,6 +132,8 @@ IFIT_NOINLINE void ifit_dev_stream_sample(ifit_device *dev, const int16_t mag[3]
   }
   if (dev->stream_kind == IFIT_DEV_STREAM_RAW) {
     raw_line(dev, mag, accel, flags, t_ms);
+  } else if (dev->stream_kind == IFIT_DEV_STREAM_MOTIONCAL) {
+    ifit_dev_mc_line(dev, mag, accel);
   } else if (!calibrated_line(dev, mag, accel, t_ms)) {
     return;
   }

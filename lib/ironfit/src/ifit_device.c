@@ -25,6 +25,7 @@ void ifit_device_init(ifit_device *dev, const ifit_dev_io *io) {
   dev->flags = IFIT_DEV_F_STREAM_SYNC | IFIT_DEV_F_PROGRESS_SYNC;
   io->apply(io->ctx, &dev->set, &dev->sensor);
   ifit_dev_cal_boot(dev);
+  ifit_dev_mc_boot(dev);
   /* addr and id where the sensor (or an impostor) answered */
   ifit_dev_print(dev, IFIT_P("! boot fw=ironfit/" IFIT_VERSION_STRING " proto=1 board=" F_BOARD AT0
                              " sensor=" F_NAME D_SENSOR N_SENSOR " cal=" F_IF D_CAL_MODEL "stored"
@@ -94,9 +95,7 @@ typedef char ifit_dev_check_line_errors[IFIT_SHELL_TOO_LONG + 1 == IFIT_ERR_LINE
                                                 IFIT_SHELL_BAD_CHAR + 1 == IFIT_ERR_BAD_CHAR
                                             ? 1 : -1];
 
-/* Out of line (the sketch calls it once): the parsed arguments stay off the
- * stack of the samples' solves. */
-IFIT_NOINLINE void ifit_device_on_byte(ifit_device *dev, uint8_t byte) {
+static IFIT_NOINLINE void shell_byte(ifit_device *dev, uint8_t byte) {
   const uint8_t got = ifit_shell_byte(&dev->shell, byte);
   if (got == IFIT_SHELL_NONE) {
     return;
@@ -108,6 +107,22 @@ IFIT_NOINLINE void ifit_device_on_byte(ifit_device *dev, uint8_t byte) {
     ifit_dev_err(dev, (uint8_t)(got + 1u));
   }
   IFIT_MARK_END(IFIT_MARK_LINE);
+}
+
+/* Out of line (the sketch calls it once): the parsed arguments stay off the
+ * stack of the samples' solves. In MotionCal mode the bytes of a candidate
+ * packet are kept from the shell. */
+IFIT_NOINLINE void ifit_device_on_byte(ifit_device *dev, uint8_t byte) {
+  uint8_t mc = 0;
+  if (dev->stream_kind == IFIT_DEV_STREAM_MOTIONCAL) {
+    mc = ifit_dev_mc_byte(dev, byte);
+    if (mc & IFIT_DEV_MC_RELEASE) {
+      shell_byte(dev, 117u)  /* MotionCal's first magic byte */;
+    }
+  }
+  if (!(mc & IFIT_DEV_MC_TAKEN)) {
+    shell_byte(dev, byte);
+  }
 }
 
 /* ---- samples, clock, sensor ------------------------------------------- */

@@ -95,6 +95,7 @@ typedef struct {
 #define IFIT_DEV_STREAM_CAL     2
 #define IFIT_DEV_STREAM_UNIT    3
 #define IFIT_DEV_STREAM_HEADING 4
+#define IFIT_DEV_STREAM_MOTIONCAL 5  /* `Raw:` lines, MotionCal's packets accepted */
 
 /* Fields are private to the device's modules. The I/O pointer and the
  * small ones come first: on AVR a field within 63 bytes of the struct's
@@ -112,6 +113,8 @@ typedef struct {
   ifit_record       cal;          /* calibration in use; model 0 (auto): the identity */
   ifit_engine       eng;
   ifit_shell        shell;
+  uint8_t           mc_len;       /* bytes of a candidate MotionCal packet in mc_buf */
+  uint8_t           mc_buf[68];   /* a candidate MotionCal packet (IFIT_DEV_MC_PACKET) */
 } ifit_device;
 
 /* Applies the default settings (io->apply), loads the stored calibration

@@ -1,0 +1,195 @@
+/*
+ * MotionCal mode (docs/MOTIONCAL.md): `Raw:` lines out, MotionCal's 68-byte
+ * calibration packet in, and the `Cal1:`/`Cal2:` echo that proves the round
+ * trip. The shell keeps running: bytes that belong to a candidate packet
+ * (from the magic 117 84 on) are kept from it, everything else is a line.
+ *
+ * Conventions (MOTIONCAL.md, "The two conventions"), with u the uT per
+ * count at a full scale:  A_inv = W / (B / u),  b = V / u,  field = B / u;
+ * and back for the echo:  V = u b,  B = u field,  W = field A_inv.
+ */
+#include <stddef.h>
+#include <string.h>
+
+#include "ifit_dev_int.h"
+#include "ifit_text.h"
+
+#define MAGIC0 117u  /* 'u' */
+#define MAGIC1 84u   /* 'T' */
+
+/* Float indices in the packet (after the two magic bytes). */
+#define PK_V     6   /* magnetometer offsets x, y, z, uT */
+#define PK_B     9   /* field, uT */
+#define PK_COUNT 16
+typedef char ifit_dev_check_mc_buf[sizeof(((ifit_device *)0)->mc_buf) == IFIT_DEV_MC_PACKET ? 1 : -1];
+
+/* uT per count at full scale fs gauss (1 mgauss = 0.1 uT). */
+static float ut_per_count(uint8_t fs) { return ifit_rec_mgauss_per_count(fs) * 0.1f; }
+
+/* CRC-16/MODBUS (reflected 0xA001, from 0xFFFF): 0 over a whole good packet. */
+static uint16_t crc16(const uint8_t *p, uint8_t n) {
+  uint16_t crc = 0xFFFFu;
+  while (n-- > 0u) {
+    crc ^= *p++;
+    for (uint8_t k = 0; k < 8u; k++) {
+      crc = (crc & 1u) ? (uint16_t)((crc >> 1) ^ 0xA001u) : (uint16_t)(crc >> 1);
+    }
+  }
+  return crc;
+}
+
+static void crlf(const ifit_device *dev) {
+  ifit_dev_ch(dev, '\r');  /* MotionCal ends a line at CR */
+  ifit_dev_ch(dev, '\n');
+}
+
+/* One value of a line: a comma before all but the first, then its text. */
+static void put_text(const ifit_device *dev, uint8_t i, const char *t) {
+  if (i != 0u) {
+    ifit_dev_ch(dev, ',');
+  }
+  ifit_dev_print(dev, IFIT_P(F_STR AT0), t);
+}
+
+/* round(count * num / den), ties away from zero, within int16. */
+static IFIT_NOINLINE int32_t scaled(int16_t count, uint16_t num, uint16_t den) {
+  const uint8_t neg = count < 0;
+  uint32_t q = ((uint32_t)(neg ? -(int32_t)count : count) * num + den / 2u) / den;
+  q = q > 32767u + neg ? 32767u + neg : q;
+  return neg ? -(int32_t)q : (int32_t)q;
+}
+
+void ifit_dev_mc_line(const ifit_device *dev, const int16_t mag[3], const int16_t accel[3]) {
+  /* Accelerometer at 8192 per g: the LSM303D's 32768 / fs counts per g up
+   * to 8 g give fs / 4 per count, its 0.732 mg per count at 16 g 24 / 4.
+   * Magnetometer in mgauss: ugauss per count / 1000 (80, 160, 320, 479). */
+  const uint8_t afs = dev->set.accel_fs, mfs = dev->set.mag_fs;
+  const uint16_t anum = afs == 16u ? 24u : afs, mnum = mfs == 12u ? 479u : mfs * 40u;
+  ifit_dev_print(dev, IFIT_P("Raw:"), NULL);
+  for (uint8_t i = 0; i < 9; i++) {
+    const uint8_t acc = i < 3u;
+    const int16_t count = acc ? accel[i] : i >= 6u ? mag[i - 6u] : 0;  /* no gyroscope */
+    const int32_t v = scaled(count, acc ? anum : mnum, acc ? 4u : 1000u);
+    char t[IFIT_TEXT_INT_SIZE];
+    (void)ifit_text_i32(t, v);
+    put_text(dev, i, t);
+  }
+  crlf(dev);
+}
+
+void ifit_dev_mc_echo(const ifit_device *dev) {
+  const ifit_record *c = &dev->cal;
+  const float u = ut_per_count(c->full_scale_gauss);
+  /* Cal1: six zeros (accelerometer and gyroscope offsets), V = u b, B = u
+   * field; Cal2: W = field A_inv, row-major. b and field are adjacent. */
+  const float *bf = (const float *)(const void *)((const uint8_t *)c + offsetof(ifit_record, b));
+  for (uint8_t i = 0; i < 19; i++) {
+    const float v = i < 6u ? 0.0f : i < 10u ? bf[i - 6u] * u : c->a_inv[i - 10u] * c->field;
+    if (i == 0u || i == 10u) {
+      if (i != 0u) {
+        crlf(dev);
+      }
+      ifit_dev_print(dev, i == 0u ? IFIT_P("Cal1:") : IFIT_P("Cal2:"), NULL);
+    }
+    char t[IFIT_TEXT_F32_SIZE];
+    (void)ifit_text_fixed(t, v, 4);
+    put_text(dev, (uint8_t)(i != 0u && i != 10u), t);
+  }
+  crlf(dev);
+}
+typedef char ifit_dev_check_mc_field[offsetof(ifit_record, field) ==
+                                             offsetof(ifit_record, b) + 3u * sizeof(float) ? 1 : -1];
+
+/* A packet whose CRC is good: converted at the current full scale,
+ * validated like `cal set`, then used, stored and echoed. */
+static void accept(ifit_device *dev) {
+  float f[PK_COUNT];
+  memcpy(f, dev->mc_buf + 2, sizeof f);  /* little-endian float32, as the MCU's */
+  /* W row-major from its diagonal (f[10..12]) and upper half xy, xz, yz (f[13..15]) */
+  /* A_inv = W / field (W row-major from its diagonal f[10..12] and upper
+   * half xy, xz, yz f[13..15]), then b = V / u: 12 floats in a row. */
+  static const uint8_t FROM[12] IFIT_FLASH = {10, 13, 14, 13, 11, 15, 14, 15, 12, 6, 7, 8};
+  ifit_record rec;
+  memset(&rec, 0, sizeof rec);  /* n, residual and coverage: MotionCal sends none */
+  const uint8_t fs = dev->set.mag_fs;
+  const float u = ut_per_count(fs);
+  rec.field = f[PK_B] / u;
+  float *out = (float *)(void *)((uint8_t *)&rec + offsetof(ifit_record, a_inv));
+  for (uint8_t i = 0; i < 12; i++) {
+    out[i] = f[ifit_flash_u8(&FROM[i])] / (i < 9u ? rec.field : u);
+  }
+  rec.model = IFIT_MODEL_FULL;
+  rec.source = IFIT_REC_SRC_MOTIONCAL;
+  rec.full_scale_gauss = fs;
+  const uint8_t st = ifit_rec_validate(&rec);
+  if (st != IFIT_REC_OK) {
+    ifit_dev_print(dev, IFIT_P("err invalid_cal " F_NAME AT0 N_RECST F_NAME AT0 N_RECMSG "\n"),
+                   &st);
+    return;  /* the calibration in use stays */
+  }
+  const uint8_t saved = ifit_dev_save_verified(dev, &rec) == 0u;
+  dev->cal = rec;
+  ifit_dev_set_saved(dev, saved);
+  ifit_dev_print(dev, IFIT_P("! motioncal"), NULL);
+  ifit_dev_cal_fields(dev, &dev->cal, saved);
+  ifit_dev_ch(dev, '\n');
+  ifit_dev_mc_echo(dev);
+}
+
+uint8_t ifit_dev_mc_byte(ifit_device *dev, uint8_t c) {
+  uint8_t n = dev->mc_len, out = 0;
+  if (n == 1u && c != MAGIC1) {
+    n = 0;  /* a lone 117 was text after all */
+    out = IFIT_DEV_MC_RELEASE;
+  }
+  if (n == 0u && c != MAGIC0) {
+    dev->mc_len = 0;
+    return out;
+  }
+  dev->mc_buf[n++] = c;
+  if (n == IFIT_DEV_MC_PACKET) {
+    if (crc16(dev->mc_buf, IFIT_DEV_MC_PACKET) == 0u) {
+      n = 0;
+      accept(dev);
+    } else {
+      /* Resynchronise: from the next 117 84 inside the candidate, or from
+       * a final 117; the rest was not a packet. */
+      uint8_t at = 1;
+      while (at < IFIT_DEV_MC_PACKET - 1u &&
+             !(dev->mc_buf[at] == MAGIC0 && dev->mc_buf[at + 1u] == MAGIC1)) {
+        at++;
+      }
+      if (at == IFIT_DEV_MC_PACKET - 1u && dev->mc_buf[at] != MAGIC0) {
+        at = IFIT_DEV_MC_PACKET;
+      }
+      n = (uint8_t)(IFIT_DEV_MC_PACKET - at);
+      memmove(dev->mc_buf, dev->mc_buf + at, n);
+    }
+  }
+  dev->mc_len = n;
+  return (uint8_t)(out | IFIT_DEV_MC_TAKEN);
+}
+
+/* The EEPROM byte after the record's two slots: the rate of a MotionCal
+ * stream to resume at boot (1..100), anything else (0xFF erased): none. */
+#define BOOT_ADDR(st) ((uint16_t)((st)->base + IFIT_REC_SLOTS * IFIT_REC_SIZE))
+
+void ifit_dev_mc_remember(const ifit_device *dev) {
+  const ifit_rec_store *st = dev->io->store;
+  const uint8_t want = dev->stream_kind == IFIT_DEV_STREAM_MOTIONCAL ? dev->stream_rate : 0xFFu;
+  if (st->size > IFIT_REC_SLOTS * IFIT_REC_SIZE && st->read(st->ctx, BOOT_ADDR(st)) != want) {
+    st->write(st->ctx, BOOT_ADDR(st), want);
+  }
+}
+
+void ifit_dev_mc_boot(ifit_device *dev) {
+  const ifit_rec_store *st = dev->io->store;
+  if (st->size <= IFIT_REC_SLOTS * IFIT_REC_SIZE) {
+    return;
+  }
+  const uint8_t rate = st->read(st->ctx, BOOT_ADDR(st));
+  if (rate >= 1u && rate <= 100u) {
+    dev->stream_kind = IFIT_DEV_STREAM_MOTIONCAL;
+    dev->stream_rate = rate < dev->set.mag_odr ? rate : dev->set.mag_odr;
+  }
+}
