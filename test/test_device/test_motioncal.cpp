@@ -211,8 +211,8 @@ TEST(MotionCal, ABadCrcOrABadCalibrationChangesNothing) {
     b.bytes(packet(*cals[i]));
     const auto lines = crlf_lines(b);
     ASSERT_EQ(lines.size(), 1u) << b.out;
-    EXPECT_EQ(err_code(lines[0]), "invalid_cal");
-    EXPECT_EQ(words(lines[0])[2], reasons[i]);
+    EXPECT_EQ(lines[0].rfind("! motioncal invalid_cal ", 0), 0u) << lines[0];  // an event: no command asked
+    EXPECT_EQ(words(lines[0])[3], reasons[i]);
   }
   EXPECT_TRUE(same_bytes(b.dev.cal, before));
   EXPECT_EQ(b.eeprom, image);

@@ -43,20 +43,12 @@ static void crlf(const ifit_device *dev) {
   ifit_dev_ch(dev, '\n');
 }
 
-/* One value of a line: a comma before all but the first, then its text. */
-static void put_text(const ifit_device *dev, uint8_t i, const char *t) {
-  if (i != 0u) {
-    ifit_dev_ch(dev, ',');
-  }
-  ifit_dev_print(dev, IFIT_P(F_STR AT0), t);
-}
-
 /* round(count * num / den), ties away from zero, within int16. */
-static IFIT_NOINLINE int32_t scaled(int16_t count, uint16_t num, uint16_t den) {
+static IFIT_NOINLINE int16_t scaled(int16_t count, uint16_t num, uint16_t den) {
   const uint8_t neg = count < 0;
-  uint32_t q = ((uint32_t)(neg ? -(int32_t)count : count) * num + den / 2u) / den;
+  uint32_t q = ((uint32_t)(uint16_t)(neg ? -count : count) * num + den / 2u) / den;
   q = q > 32767u + neg ? 32767u + neg : q;
-  return neg ? -(int32_t)q : (int32_t)q;
+  return (int16_t)(neg ? -(int32_t)q : (int32_t)q);
 }
 
 void ifit_dev_mc_line(const ifit_device *dev, const int16_t mag[3], const int16_t accel[3]) {
@@ -65,36 +57,34 @@ void ifit_dev_mc_line(const ifit_device *dev, const int16_t mag[3], const int16_
    * Magnetometer in mgauss: ugauss per count / 1000 (80, 160, 320, 479). */
   const uint8_t afs = dev->set.accel_fs, mfs = dev->set.mag_fs;
   const uint16_t anum = afs == 16u ? 24u : afs, mnum = mfs == 12u ? 479u : mfs * 40u;
-  ifit_dev_print(dev, IFIT_P("Raw:"), NULL);
+  int16_t v[9];
   for (uint8_t i = 0; i < 9; i++) {
     const uint8_t acc = i < 3u;
     const int16_t count = acc ? accel[i] : i >= 6u ? mag[i - 6u] : 0;  /* no gyroscope */
-    const int32_t v = scaled(count, acc ? anum : mnum, acc ? 4u : 1000u);
-    char t[IFIT_TEXT_INT_SIZE];
-    (void)ifit_text_i32(t, v);
-    put_text(dev, i, t);
+    v[i] = scaled(count, acc ? anum : mnum, acc ? 4u : 1000u);
   }
+  ifit_dev_print(dev, IFIT_P("Raw:" F_I16 "\x00," F_I16 "\x02," F_I16 "\x04," F_I16 "\x06," F_I16
+                             "\x08," F_I16 "\x0A," F_I16 "\x0C," F_I16 "\x0E," F_I16 "\x10"),
+                 v);
   crlf(dev);
 }
 
 void ifit_dev_mc_echo(const ifit_device *dev) {
   const ifit_record *c = &dev->cal;
   const float u = ut_per_count(c->full_scale_gauss);
-  /* Cal1: six zeros (accelerometer and gyroscope offsets), V = u b, B = u
-   * field; Cal2: W = field A_inv, row-major. b and field are adjacent. */
+  /* V = u b and B = u field (b and field are adjacent), W = field A_inv. */
   const float *bf = (const float *)(const void *)((const uint8_t *)c + offsetof(ifit_record, b));
-  for (uint8_t i = 0; i < 19; i++) {
-    const float v = i < 6u ? 0.0f : i < 10u ? bf[i - 6u] * u : c->a_inv[i - 10u] * c->field;
-    if (i == 0u || i == 10u) {
-      if (i != 0u) {
-        crlf(dev);
-      }
-      ifit_dev_print(dev, i == 0u ? IFIT_P("Cal1:") : IFIT_P("Cal2:"), NULL);
-    }
-    char t[IFIT_TEXT_F32_SIZE];
-    (void)ifit_text_fixed(t, v, 4);
-    put_text(dev, (uint8_t)(i != 0u && i != 10u), t);
+  float v[13];
+  for (uint8_t i = 0; i < 13; i++) {
+    v[i] = i < 4u ? bf[i] * u : c->a_inv[i - 4u] * c->field;
   }
+  /* Cal1: six zeros (no accelerometer and gyroscope offsets), V, B */
+  ifit_dev_print(dev, IFIT_P("Cal1:0.0000,0.0000,0.0000,0.0000,0.0000,0.0000," F_FIX4 "\x00,"
+                             F_FIX4 "\x04," F_FIX4 "\x08," F_FIX4 "\x0C"), v);
+  crlf(dev);
+  ifit_dev_print(dev, IFIT_P("Cal2:" F_FIX4 "\x10," F_FIX4 "\x14," F_FIX4 "\x18," F_FIX4 "\x1C,"
+                             F_FIX4 "\x20," F_FIX4 "\x24," F_FIX4 "\x28," F_FIX4 "\x2C," F_FIX4 "\x30"),
+                 v);
   crlf(dev);
 }
 typedef char ifit_dev_check_mc_field[offsetof(ifit_record, field) ==
@@ -123,16 +113,16 @@ static void accept(ifit_device *dev) {
   rec.full_scale_gauss = fs;
   const uint8_t st = ifit_rec_validate(&rec);
   if (st != IFIT_REC_OK) {
-    ifit_dev_print(dev, IFIT_P("err invalid_cal " F_NAME AT0 N_RECST F_NAME AT0 N_RECMSG "\n"),
-                   &st);
-    return;  /* the calibration in use stays */
+    ifit_dev_print(dev, IFIT_P("! motioncal invalid_cal " F_NAME AT0 N_RECST F_NAME AT0 N_RECMSG), &st);
+    crlf(dev);  /* as MotionCal's lines: a reader that splits at CR sees it apart */
+    return;     /* the calibration in use stays */
   }
   const uint8_t saved = ifit_dev_save_verified(dev, &rec) == 0u;
   dev->cal = rec;
   ifit_dev_set_saved(dev, saved);
   ifit_dev_print(dev, IFIT_P("! motioncal"), NULL);
   ifit_dev_cal_fields(dev, &dev->cal, saved);
-  ifit_dev_ch(dev, '\n');
+  crlf(dev);
   ifit_dev_mc_echo(dev);
 }
 
