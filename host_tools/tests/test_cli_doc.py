@@ -1,4 +1,5 @@
-"""docs/CLI.md documents every option of fit, synth and sim and every key of `fit --json`."""
+"""docs/CLI.md documents every option of fit, synth, sim and motioncal, and every key of
+`fit --json`."""
 
 from __future__ import annotations
 
@@ -31,7 +32,7 @@ def options_of(name: str) -> list[str]:
     ]
 
 
-@pytest.mark.parametrize("name", ["fit", "synth", "sim"])
+@pytest.mark.parametrize("name", ["fit", "synth", "sim", "motioncal"])
 def test_every_option_is_documented(name):
     text = section(name)
     for option in options_of(name):

@@ -224,3 +224,32 @@ def test_port_hostboard_runs_one_for_the_command(cli, sensor_csv, tmp_path):
     assert info.code == 0 and info.json()["sensor"]["status"] == "ok"
     missing = cli("info", "--port", "hostboard:nope.csv")
     assert missing.code == 2 and "nope.csv: no such recording" in missing.err
+
+
+def test_motioncal_mode_on_survives_a_restart_and_off(cli, board):
+    on = cli("motioncal", "--port", board.port, "--rate", "25", "--json")
+    assert on.code == 0, on.err
+    d = on.json()
+    assert d["mode"] == "motioncal" and d["rate_hz"] == 25 and d["raw"]["gyro"] == [0, 0, 0]
+    assert 0 < sum(abs(v) for v in d["raw"]["mag"]) and abs(d["raw"]["accel"][2]) > 0
+    board.restart()  # as when MotionCal opens the port: the mode comes back by itself
+    again = cli("motioncal", "--port", board.port)  # the tools still talk to it meanwhile
+    assert again.code == 0, again.err
+    assert "MotionCal mode on at 50 Hz" in again.out and "Send Cal" in again.out
+    off = cli("motioncal", "--off", "--port", board.port, "--json")
+    assert off.code == 0, off.err
+    assert off.json()["mode"] == "off" and off.json()["cal_active"]["model"] == "identity"
+    board.restart()
+    raw = cli("stream", "--port", board.port, "--count", "2", "--rate", "50")
+    assert raw.code == 0 and len(raw.out.splitlines()) == 3  # a board like any other again
+    bad = cli("motioncal", "--port", board.port, "--rate", "500")
+    assert bad.code == 2 and "--rate 500" in bad.err
+
+
+def test_motioncal_without_a_sensor_says_so(cli, tmp_path):
+    hb = HostBoard(tmp_path, None).start()
+    try:
+        run = cli("motioncal", "--port", hb.port)
+        assert run.code == 1 and "sensor" in run.err
+    finally:
+        hb.stop()

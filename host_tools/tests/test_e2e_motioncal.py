@@ -16,7 +16,7 @@ import pytest
 from test_e2e_support import cal_get, each_board, event, sim_board, synthetic
 
 from ironfit import motioncal, reference
-from ironfit.device import Board, cal_fields
+from ironfit.device import Board
 
 FS = 2  # gauss: the board's default full scale
 RAW_LINES = 200
@@ -135,6 +135,5 @@ def test_broken_packets_and_bad_calibrations_change_nothing(board, tmp_path):
         peer.send(good)
         assert peer.wait_echo(good, timeout=20).matches(good)
         sb.board.check_command("stop")
-        assert cal_fields(
-            next(d for d in sb.board.check_command("cal get").data if d.words[:2] == ("cal", "active"))
-        ).source == "motioncal"
+        _, _, fields = in_use(sb.board)
+        assert fields["source"] == "motioncal" and fields["saved"] == "yes"

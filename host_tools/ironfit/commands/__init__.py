@@ -29,6 +29,7 @@ COMMANDS = (
     "sim",
     "plot",
     "export",
+    "motioncal",
 )
 
 

@@ -59,7 +59,7 @@ const char *ifit_rec_status_message(ifit_rec_status s);
 /* ---- where a calibration came from --------------------------------- */
 #define IFIT_REC_SRC_BOARD      0  /* fitted on the board */
 #define IFIT_REC_SRC_HOST       1  /* uploaded by the host (`cal set`) */
-#define IFIT_REC_SRC_MOTIONCAL  2  /* MotionCal packet (reserved, not yet parsed) */
+#define IFIT_REC_SRC_MOTIONCAL  2  /* MotionCal packet (MotionCal mode, ifit_dev_motioncal.c) */
 #define IFIT_REC_SRC_COUNT      3
 
 /* ---- validation limits (docs/RECORD.md, "Validation") --------------- */
