@@ -78,8 +78,9 @@ void ifit_dev_mc_echo(const ifit_device *dev) {
   for (uint8_t i = 0; i < 13; i++) {
     v[i] = i < 4u ? bf[i] * u : c->a_inv[i - 4u] * c->field;
   }
-  /* Cal1: six zeros (no accelerometer and gyroscope offsets), V, B */
-  ifit_dev_print(dev, IFIT_P("Cal1:0.0000,0.0000,0.0000,0.0000,0.0000,0.0000," F_FIX4 "\x00,"
+  /* Cal1: six zeros (no accelerometer and gyroscope offsets: any text with
+   * a point reads as 0 to MotionCal), V, B */
+  ifit_dev_print(dev, IFIT_P("Cal1:0.0,0.0,0.0,0.0,0.0,0.0," F_FIX4 "\x00,"
                              F_FIX4 "\x04," F_FIX4 "\x08," F_FIX4 "\x0C"), v);
   crlf(dev);
   ifit_dev_print(dev, IFIT_P("Cal2:" F_FIX4 "\x10," F_FIX4 "\x14," F_FIX4 "\x18," F_FIX4 "\x1C,"
@@ -127,56 +128,48 @@ static void accept(ifit_device *dev) {
 }
 
 uint8_t ifit_dev_mc_byte(ifit_device *dev, uint8_t c) {
-  uint8_t n = dev->mc_len, out = 0;
+  uint8_t n = dev->mc_len, out = IFIT_DEV_MC_TAKEN;
   if (n == 1u && c != MAGIC1) {
     n = 0;  /* a lone 117 was text after all */
-    out = IFIT_DEV_MC_RELEASE;
+    out |= IFIT_DEV_MC_RELEASE;
   }
   if (n == 0u && c != MAGIC0) {
     dev->mc_len = 0;
-    return out;
+    return (uint8_t)(out & IFIT_DEV_MC_RELEASE);
   }
   dev->mc_buf[n++] = c;
+  dev->mc_len = n;
   if (n == IFIT_DEV_MC_PACKET) {
+    dev->mc_len = 0;
     if (crc16(dev->mc_buf, IFIT_DEV_MC_PACKET) == 0u) {
-      n = 0;
       accept(dev);
     } else {
-      /* Resynchronise: from the next 117 84 inside the candidate, or from
-       * a final 117; the rest was not a packet. */
-      uint8_t at = 1;
-      while (at < IFIT_DEV_MC_PACKET - 1u &&
-             !(dev->mc_buf[at] == MAGIC0 && dev->mc_buf[at + 1u] == MAGIC1)) {
-        at++;
+      /* Not a packet: search the rest of it again from the start, as if
+       * its bytes came anew (each is read before a write can reach it; 67
+       * bytes never complete a candidate). It was no text either. */
+      for (uint8_t i = 1; i < IFIT_DEV_MC_PACKET; i++) {
+        (void)ifit_dev_mc_byte(dev, dev->mc_buf[i]);
       }
-      if (at == IFIT_DEV_MC_PACKET - 1u && dev->mc_buf[at] != MAGIC0) {
-        at = IFIT_DEV_MC_PACKET;
-      }
-      n = (uint8_t)(IFIT_DEV_MC_PACKET - at);
-      memmove(dev->mc_buf, dev->mc_buf + at, n);
     }
   }
-  dev->mc_len = n;
-  return (uint8_t)(out | IFIT_DEV_MC_TAKEN);
+  return out;
 }
 
-/* The EEPROM byte after the record's two slots: the rate of a MotionCal
- * stream to resume at boot (1..100), anything else (0xFF erased): none. */
+/* The EEPROM byte after the record's two slots (the device's store has at
+ * least 145 bytes, ifit_device.h): the rate of a MotionCal stream to resume
+ * at boot (1..100), anything else (0xFF erased): none. */
 #define BOOT_ADDR(st) ((uint16_t)((st)->base + IFIT_REC_SLOTS * IFIT_REC_SIZE))
 
 void ifit_dev_mc_remember(const ifit_device *dev) {
   const ifit_rec_store *st = dev->io->store;
   const uint8_t want = dev->stream_kind == IFIT_DEV_STREAM_MOTIONCAL ? dev->stream_rate : 0xFFu;
-  if (st->size > IFIT_REC_SLOTS * IFIT_REC_SIZE && st->read(st->ctx, BOOT_ADDR(st)) != want) {
+  if (st->read(st->ctx, BOOT_ADDR(st)) != want) {
     st->write(st->ctx, BOOT_ADDR(st), want);
   }
 }
 
 void ifit_dev_mc_boot(ifit_device *dev) {
   const ifit_rec_store *st = dev->io->store;
-  if (st->size <= IFIT_REC_SLOTS * IFIT_REC_SIZE) {
-    return;
-  }
   const uint8_t rate = st->read(st->ctx, BOOT_ADDR(st));
   if (rate >= 1u && rate <= 100u) {
     dev->stream_kind = IFIT_DEV_STREAM_MOTIONCAL;

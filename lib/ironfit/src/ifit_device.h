@@ -85,7 +85,8 @@ typedef struct {
   /* Wire name of a sensor status code ("ok", "no_device", ...); on AVR a
    * flash string (lsm303d_status_name fits). */
   const char *(*sensor_name)(uint8_t status);
-  const ifit_rec_store *store;  /* EEPROM (docs/RECORD.md) */
+  const ifit_rec_store *store;  /* EEPROM (docs/RECORD.md): at least 145 bytes, the
+                                   record's 144 and the MotionCal mode's byte */
   const char *board;            /* "uno" or "mega", RAM string */
 } ifit_dev_io;
 
