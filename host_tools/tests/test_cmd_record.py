@@ -24,7 +24,8 @@ def test_record_samples(cli, tmp_path):
     mag = table.values[:, :3].astype(int)
     rows = fake.samples[:, :3]
     start = next(i for i in range(len(rows)) if (rows[i] == mag[0]).all())
-    assert (rows[start : start + 120] == mag).all()  # the sensor's samples, in order
+    served = rows[(start + np.arange(120)) % len(rows)]  # the fake loops over its samples
+    assert (served == mag).all()  # the sensor's samples, in order
     assert "stream raw 50" in fake.commands and fake.commands[-1] == "stop"
     assert "r.csv: 120 samples in" in run.err
 
