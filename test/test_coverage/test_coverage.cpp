@@ -5,6 +5,7 @@
 
 #include <cmath>
 #include <cstdint>
+#include <cstring>
 
 #include "ironfit.h"
 
@@ -127,6 +128,37 @@ TEST(Coverage, AgreesWithTheAtan2FormulationAwayFromEdges) {
     checked++;
   }
   EXPECT_GT(checked, 190000);
+}
+
+// The engine's entry for whole numbers gives ifit_cov_add's bin, edges and
+// the zero vector included (it only skips the power-of-two scaling).
+TEST(Coverage, CountsEntryMatchesTheFloatOne) {
+  uint64_t s = 7;
+  const int32_t edges[][3] = {{0, 0, 0},       {1, 0, 0},      {0, 0, -1},     {3, 4, 0},
+                              {-65535, 0, 0},  {0, 65535, 1},  {2, 2, 1},      {2, 2, -1},
+                              {1, 1, 4},       {65535, -65535, 65535}, {-1, 0, 0}, {0, -7, 0},
+                              {2147483647, -2147483647 - 1, 12345}};
+  for (int i = 0; i < 100000 + static_cast<int>(sizeof edges / sizeof edges[0]); i++) {
+    int32_t h[3];
+    if (i < static_cast<int>(sizeof edges / sizeof edges[0])) {
+      for (int k = 0; k < 3; k++) h[k] = edges[i][k];
+    } else {
+      for (int32_t &x : h) {
+        s = s * 6364136223846793005ull + 1442695040888963407ull;
+        // mostly counts about a centre (|x| < 65536), a few small ones on the edges
+        x = static_cast<int32_t>(s >> 47) - 65536;
+        if ((s >> 20) % 4 == 0) x %= 4;
+      }
+    }
+    const float f[3] = {static_cast<float>(h[0]), static_cast<float>(h[1]), static_cast<float>(h[2])};
+    ifit_cov a, b;
+    ifit_cov_init(&a);
+    ifit_cov_init(&b);
+    ASSERT_EQ(ifit_cov_add_counts(&a, h), ifit_cov_add(&b, f)) << h[0] << " " << h[1] << " " << h[2];
+    ASSERT_EQ(0, std::memcmp(a.bits, b.bits, sizeof a.bits));
+  }
+  const int32_t up[3] = {0, 0, 5};
+  EXPECT_EQ(ifit_cov_add_counts(nullptr, up), IFIT_COV_NO_BIN);
 }
 
 TEST(Coverage, EveryBinIsReachableAtItsCentre) {

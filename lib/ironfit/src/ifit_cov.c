@@ -30,22 +30,9 @@ static uint8_t sector_of(float x, float y) {
   return (uint8_t)(3 * quadrant + (SQRT3 * y >= x) + (y >= SQRT3 * x));
 }
 
-uint8_t ifit_cov_bin(const float h[3]) {
-  if (h == NULL || !ifit_finite(h, 3)) {
-    return IFIT_COV_NO_BIN;
-  }
-  /* Bring huge or tiny vectors to a safe range by an exact power of two, so
-   * the squares neither overflow nor underflow. */
-  float big = 0.0f;
-  for (uint8_t i = 0; i < 3; i++) {
-    big = fmaxf(big, fabsf(h[i]));
-  }
-  int e;
-  (void)frexpf(big, &e);
-  float v[3];
-  for (uint8_t i = 0; i < 3; i++) {
-    v[i] = ldexpf(h[i], -e);
-  }
+/* The bin of v, given that its squares (times 144) neither overflow nor
+ * underflow: no scaling needed, so the result is the bin of any v 2^k. */
+static uint8_t bin_of(const float v[3]) {
   const float r2 = ifit_dot(v, v, 3);
   if (!ifit_positive(r2)) {
     return IFIT_COV_NO_BIN;  /* the zero vector */
@@ -67,6 +54,44 @@ uint8_t ifit_cov_bin(const float h[3]) {
   return (uint8_t)(IFIT_COV_SECTORS * band + sector_of(v[0], v[1]));
 }
 
+uint8_t ifit_cov_bin(const float h[3]) {
+  if (h == NULL || !ifit_finite(h, 3)) {
+    return IFIT_COV_NO_BIN;
+  }
+  /* Bring huge or tiny vectors to a safe range by an exact power of two, so
+   * the squares neither overflow nor underflow. */
+  float big = 0.0f;
+  for (uint8_t i = 0; i < 3; i++) {
+    big = fmaxf(big, fabsf(h[i]));
+  }
+  int e;
+  (void)frexpf(big, &e);
+  float v[3];
+  for (uint8_t i = 0; i < 3; i++) {
+    v[i] = ldexpf(h[i], -e);
+  }
+  return bin_of(v);
+}
+
+static uint8_t mark(ifit_cov *c, uint8_t bin) {
+  if (c == NULL || bin == IFIT_COV_NO_BIN) {
+    return IFIT_COV_NO_BIN;
+  }
+  c->bits[bin >> 3] |= (uint8_t)(1u << (bin & 7u));
+  return bin;
+}
+
+uint8_t ifit_cov_add_counts(ifit_cov *c, const int32_t h[3]) {
+  /* Whole numbers: a nonzero one is at least 1 and an int32 below 2^31,
+   * so 144 h^2 stays well inside the float range: the bin is that of
+   * ifit_cov_bin() on the same values, without its scaling. */
+  float v[3];
+  for (uint8_t i = 0; i < 3; i++) {
+    v[i] = (float)h[i];
+  }
+  return mark(c, bin_of(v));
+}
+
 void ifit_cov_init(ifit_cov *c) {
   if (c == NULL) {
     return;
@@ -76,14 +101,7 @@ void ifit_cov_init(ifit_cov *c) {
   }
 }
 
-uint8_t ifit_cov_add(ifit_cov *c, const float h[3]) {
-  const uint8_t bin = ifit_cov_bin(h);
-  if (c == NULL || bin == IFIT_COV_NO_BIN) {
-    return IFIT_COV_NO_BIN;
-  }
-  c->bits[bin >> 3] |= (uint8_t)(1u << (bin & 7u));
-  return bin;
-}
+uint8_t ifit_cov_add(ifit_cov *c, const float h[3]) { return mark(c, ifit_cov_bin(h)); }
 
 static uint8_t hit(const ifit_cov *c, uint8_t bin) {
   return (uint8_t)((c->bits[bin >> 3] >> (bin & 7u)) & 1u);

@@ -169,11 +169,11 @@ ifit_eng_status ifit_engine_add(ifit_engine *e, int16_t x, int16_t y, int16_t z,
   }
   if (e->anchor_r != 0u) {  /* bin the direction about the anchor */
     const int16_t v[3] = {x, y, e->anchor_model == IFIT_MODEL_PLANAR ? 0 : z};
-    float h[3];
+    int32_t h[3];
     for (uint8_t i = 0; i < 3; i++) {
-      h[i] = (float)((int32_t)v[i] - e->anchor_c[i]);
+      h[i] = (int32_t)v[i] - e->anchor_c[i];
     }
-    (void)ifit_cov_add(&e->cov, h);
+    (void)ifit_cov_add_counts(&e->cov, h);
   }
   if (e->mom.n % IFIT_ENG_ESTIMATE_EVERY == 0u) {
     IFIT_MARK_BEGIN(IFIT_MARK_ESTIMATE);

@@ -149,6 +149,9 @@ void    ifit_cov_init(ifit_cov *c);  /* NULL is ignored */
 uint8_t ifit_cov_bin(const float h[3]);
 /* Marks h's bin as hit; returns the bin (IFIT_COV_NO_BIN: nothing marked). */
 uint8_t ifit_cov_add(ifit_cov *c, const float h[3]);
+/* The same for a vector of whole numbers (e.g. counts about a centre):
+ * the bin ifit_cov_add gives for the same values as floats, for less code. */
+uint8_t ifit_cov_add_counts(ifit_cov *c, const int32_t h[3]);
 uint8_t ifit_cov_count(const ifit_cov *c);          /* bins hit */
 uint8_t ifit_cov_sector_count(const ifit_cov *c);   /* azimuth sectors hit */
 float   ifit_cov_fraction(const ifit_cov *c, ifit_model model);  /* planar: sectors */
