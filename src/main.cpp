@@ -18,15 +18,17 @@
 #include "uart.h"
 #if IFIT_I2C_BACKEND == IFIT_I2C_TWI
 #include "twi_i2c.h"
-#define i2c_begin twi_i2c_begin
 #else
 #include "wire_i2c.h"
-#define i2c_begin wire_i2c_begin
 #endif
 
 namespace {
 
+#if IFIT_I2C_BACKEND == IFIT_I2C_TWI
+const lsm303d_i2c &bus = twi_i2c_bus;  // constant: no set-up code
+#else
 lsm303d_i2c bus;
+#endif
 lsm303d_dev sensor;
 lsm303d_sample mag, acc;  // latest samples (raw counts)
 // ACC_HAVE once an accelerometer sample came (magnetometer samples go to the
@@ -150,7 +152,11 @@ void service_sensor(uint32_t now) {
 int main() {
   clock_begin();  // the ms count; interrupts on
   uart_begin(IFIT_SERIAL_BAUD);
-  i2c_begin(&bus, IFIT_I2C_CLOCK_HZ, IFIT_I2C_TIMEOUT_US);
+#if IFIT_I2C_BACKEND == IFIT_I2C_TWI
+  twi_i2c_begin();  // IFIT_I2C_CLOCK_HZ, IFIT_I2C_TIMEOUT_US
+#else
+  wire_i2c_begin(&bus, IFIT_I2C_CLOCK_HZ, IFIT_I2C_TIMEOUT_US);
+#endif
   ifit_device_init(&dev, &io);
   uint16_t last_poll_ms = 0;  // when the status was last polled
   for (;;) {

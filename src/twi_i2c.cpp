@@ -29,7 +29,12 @@ namespace {
 const uint8_t kTimedOut = 0x01;  // not a TWI status (those are multiples of 8)
 const uint8_t kGo = _BV(TWINT) | _BV(TWEN);
 
-uint16_t wait_polls;         // polls before a timeout, about 0.5 us each
+// Polls before a timeout, about 0.5 us each: a poll of the end of a step
+// takes about 8 cycles, so 2 polls a microsecond at 16 MHz.
+const uint32_t kPolls = IFIT_I2C_TIMEOUT_US * (F_CPU / 8000000UL);
+const uint16_t wait_polls = kPolls == 0 || kPolls > 0xFFFF ? 0xFFFF : (uint16_t)kPolls;
+// SCL = F_CPU / (16 + 2 TWBR) with prescaler 1.
+const uint8_t kTwbr = (uint8_t)((F_CPU / IFIT_I2C_CLOCK_HZ - 16) / 2);
 volatile uint8_t step_done;  // set by the TWI interrupt at the end of a step
 
 // Starts a step (TWCR = twcr) and waits for its end: the TWI status, or
@@ -118,6 +123,8 @@ uint8_t twi_read(void *, uint8_t addr, uint8_t sub, uint8_t *data, uint8_t len) 
 
 }  // namespace
 
+const lsm303d_i2c twi_i2c_bus = {nullptr, twi_write, twi_read};
+
 // The end of a step: mask the interrupt (TWINT stays set until the next step
 // writes it; writing it as 0 here changes nothing) and tell step().
 // In assembly: r24 only, and no flags touched, so no SREG save (18 bytes
@@ -132,21 +139,15 @@ ISR(TWI_vect, ISR_NAKED) {
       "reti" ::"M"(_BV(TWEN)), "n"(_SFR_MEM_ADDR(TWCR)), "i"(&step_done));
 }
 
-void twi_i2c_start(lsm303d_i2c *bus, uint8_t twbr, uint16_t polls) {
-  wait_polls = polls;
+void twi_i2c_begin() {
 #if defined(__AVR_ATmega2560__)
   PORTD |= _BV(PD0) | _BV(PD1);  // SCL, SDA (pins 21, 20) pull-ups
 #else
   PORTC |= _BV(PC4) | _BV(PC5);  // SDA, SCL (A4, A5) pull-ups
 #endif
   TWSR = 0;  // prescaler 1
-  TWBR = twbr;
+  TWBR = kTwbr;
   TWCR = _BV(TWEN);
-  if (bus != nullptr) {
-    bus->ctx = nullptr;
-    bus->write = twi_write;
-    bus->read = twi_read;
-  }
 }
 
 #endif  // IFIT_I2C_BACKEND == IFIT_I2C_TWI

@@ -9,19 +9,16 @@
 
 #include "lsm303d.h"
 
-// Enables the TWI as bus master at `clock_hz` (100000 or 400000) with the
-// internal pull-ups on SDA and SCL (as Wire.begin() does), and fills *bus
-// with the adapter's callbacks. `timeout_us` bounds every wait for the
-// hardware (at least that long, capped near 32 ms; 0 gives the cap): a
-// stuck bus then ends the transfer with LSM303D_E_TIMEOUT and a TWI reset.
-// Inline so that constant arguments cost no arithmetic on the board.
-void twi_i2c_start(lsm303d_i2c *bus, uint8_t twbr, uint16_t polls);
-inline void twi_i2c_begin(lsm303d_i2c *bus, uint32_t clock_hz, uint32_t timeout_us) {
-  // SCL = F_CPU / (16 + 2 TWBR) with prescaler 1; a poll of the end of a
-  // step takes about 8 cycles, so 2 polls a microsecond at 16 MHz.
-  const uint32_t polls = timeout_us * (F_CPU / 8000000UL);
-  twi_i2c_start(bus, (uint8_t)((F_CPU / clock_hz - 16) / 2),
-                polls == 0 || polls > 0xFFFF ? (uint16_t)0xFFFF : (uint16_t)polls);
-}
+// The adapter's callbacks for lsm303d_probe(): a constant, so filling it
+// costs no code.
+extern const lsm303d_i2c twi_i2c_bus;
+
+// Enables the TWI as bus master at IFIT_I2C_CLOCK_HZ (100000 or 400000)
+// with the internal pull-ups on SDA and SCL (as Wire.begin() does). Every
+// wait for the hardware is bounded by IFIT_I2C_TIMEOUT_US (board_config.h;
+// at least that long, capped near 32 ms; 0 gives the cap): a stuck bus then
+// ends the transfer with LSM303D_E_TIMEOUT and a TWI reset. The settings
+// are constants here, so they cost no code or RAM on the board.
+void twi_i2c_begin();
 
 #endif  // TWI_I2C_H

@@ -195,45 +195,50 @@ static const uint8_t write_order[WRITE_COUNT] LSM303D_FLASH = {
     LSM303D_REG_CTRL0, LSM303D_REG_CTRL2, LSM303D_REG_CTRL1, LSM303D_REG_CTRL5,
     LSM303D_REG_CTRL6, LSM303D_REG_CTRL7, LSM303D_REG_FIFO_CTRL};
 
-/* Register values for settings `s`, in write order. */
-static void ctrl_values(const lsm303d_settings *s, uint8_t v[WRITE_COUNT]) {
+/* Register values for settings `s`, by register: v[reg - CTRL0] (the write
+ * and the check then index both arrays alike; unwritten ones stay 0). */
+#define V(reg) v[LSM303D_REG_##reg - LSM303D_REG_CTRL0]
+#define VALUE_COUNT (LSM303D_REG_FIFO_CTRL - LSM303D_REG_CTRL0 + 1)
+static void ctrl_values(const lsm303d_settings *s, uint8_t v[VALUE_COUNT]) {
+  memset(v, 0, VALUE_COUNT);
   /* CTRL0 = 0x00: BOOT = 0 (normal); FIFO_EN = 0, FTH_EN = 0 (FIFO off, so
    * the output registers hold the newest sample); bits 4:3 = 00 (required);
    * HP_CLICK = HPIS1 = HPIS2 = 0 (no high-pass on click/interrupts). */
-  v[0] = 0x00;
+  V(CTRL0) = 0x00;
   /* CTRL2 = AFS << 3, e.g. 0x00 at +-2 g: ABW = 00 (773 Hz anti-alias
    * filter); AFS = full-scale code (000 +-2 g .. 100 +-16 g); bit 2 = 0;
    * AST = 0 (self-test off); SIM = 0 (SPI 4-wire, unused on I2C). */
-  v[1] = (uint8_t)(s->acc_fs << LSM303D_CTRL2_AFS_SHIFT);
+  V(CTRL2) = (uint8_t)(s->acc_fs << LSM303D_CTRL2_AFS_SHIFT);
   /* CTRL1 = AODR << 4 | 0x0F, e.g. 0x4F = 0b0100_1111 at 25 Hz:
    * AODR = acc data rate code (0000 power-down .. 1010 1600 Hz);
    * BDU = 1 (block data update: low and high byte always from one sample);
    * AZEN = AYEN = AXEN = 1 (all axes on). */
-  v[2] = (uint8_t)((s->acc_odr << LSM303D_CTRL1_AODR_SHIFT) | LSM303D_CTRL1_BDU |
+  V(CTRL1) = (uint8_t)((s->acc_odr << LSM303D_CTRL1_AODR_SHIFT) | LSM303D_CTRL1_BDU |
                    LSM303D_CTRL1_AXYZ_EN);
   /* CTRL5 = 0x60 | M_ODR << 2, e.g. 0x6C = 0b0110_1100 at 25 Hz:
    * TEMP_EN = 0 (temperature sensor off); M_RES = 11 (high resolution);
    * M_ODR = mag data rate code (000 3.125 Hz .. 101 100 Hz);
    * LIR2 = LIR1 = 0 (interrupt requests not latched). */
-  v[3] = (uint8_t)(LSM303D_CTRL5_M_RES_HIGH | (s->mag_odr << LSM303D_CTRL5_M_ODR_SHIFT));
+  V(CTRL5) = (uint8_t)(LSM303D_CTRL5_M_RES_HIGH | (s->mag_odr << LSM303D_CTRL5_M_ODR_SHIFT));
   /* CTRL6 = MFS << 5, e.g. 0x00 at +-2 gauss, 0x20 at +-4 gauss:
    * MFS = full-scale code (00 +-2 .. 11 +-12 gauss); other bits 0. */
-  v[4] = (uint8_t)(s->mag_fs << LSM303D_CTRL6_MFS_SHIFT);
+  V(CTRL6) = (uint8_t)(s->mag_fs << LSM303D_CTRL6_MFS_SHIFT);
   /* CTRL7 = 0x00: AHPM = 00 (normal high-pass mode); AFDS = 0 (accel filter
    * bypassed); T_ONLY = 0; MLP = 0 (no low-power mode, so M_ODR applies);
    * MD = 00 (continuous conversion). Written last of the CTRL block: the
    * magnetometer starts with its rate and scale already set. */
-  v[5] = LSM303D_CTRL7_MD_CONTINUOUS;
+  V(CTRL7) = LSM303D_CTRL7_MD_CONTINUOUS;
   /* FIFO_CTRL = 0x00: FM = 000 (bypass: no FIFO), FTH = 00000. Its known
    * value also ends every accelerometer burst as a check byte. */
-  v[6] = LSM303D_FIFO_CTRL_BYPASS;
+  V(FIFO_CTRL) = LSM303D_FIFO_CTRL_BYPASS;
 }
+#undef V
 
 static lsm303d_status read_burst(const lsm303d_dev *dev, uint8_t is_mag,
                                  uint8_t raw[LSM303D_MAG_BURST]);
 
 lsm303d_status lsm303d_configure(lsm303d_dev *dev, const lsm303d_settings *s) {
-  uint8_t want[WRITE_COUNT], got[CTRL_COUNT];
+  uint8_t want[VALUE_COUNT], got[CTRL_COUNT];
   lsm303d_status st;
   uint8_t i;
 
@@ -246,7 +251,8 @@ lsm303d_status lsm303d_configure(lsm303d_dev *dev, const lsm303d_settings *s) {
   dev->state = LSM303D_STATE_PROBED;  /* until every step below succeeds */
   ctrl_values(s, want);
   for (i = 0; i < WRITE_COUNT; i++) {
-    st = write_reg(dev, LSM303D_RD_U8(&write_order[i]), want[i]);
+    const uint8_t reg = LSM303D_RD_U8(&write_order[i]);
+    st = write_reg(dev, reg, want[reg - LSM303D_REG_CTRL0]);
     if (st != LSM303D_OK) return st;
   }
 
@@ -254,7 +260,8 @@ lsm303d_status lsm303d_configure(lsm303d_dev *dev, const lsm303d_settings *s) {
   st = read_regs(dev, LSM303D_REG_CTRL0, got, CTRL_COUNT);
   if (st != LSM303D_OK) return st;
   for (i = 0; i < VERIFY_COUNT; i++) {
-    if (got[LSM303D_RD_U8(&write_order[i]) - LSM303D_REG_CTRL0] != want[i]) return LSM303D_E_VERIFY;
+    const uint8_t at = (uint8_t)(LSM303D_RD_U8(&write_order[i]) - LSM303D_REG_CTRL0);
+    if (got[at] != want[at]) return LSM303D_E_VERIFY;
   }
 
   /* Drop any sample converted under the old settings (reading the outputs
