@@ -7,6 +7,7 @@
  * exact for exactly representable inputs.
  */
 #include <math.h>
+#include <string.h>
 
 #include "ifit_linalg.h"
 #include "ironfit.h"
@@ -15,17 +16,24 @@
 
 /* Sector j holds 30 j <= atan2(y, x) < 30 (j + 1) degrees in [0, 360);
  * x = y = 0 is sector 0. Turned by -90 degrees per quadrant until x > 0,
- * y >= 0 (an angle in [0, 90)), then two slopes split the quadrant. */
+ * y >= 0 (an angle in [0, 90)), then two slopes split the quadrant. The
+ * signs are tested on the bits (x, y finite): x > 0 when they are a
+ * positive int32, y >= 0 when they are at most those of -0. */
 static uint8_t sector_of(float x, float y) {
+  uint32_t ux, uy;
+  memcpy(&ux, &x, sizeof ux);
+  memcpy(&uy, &y, sizeof uy);
   uint8_t quadrant = 0;
-  while (!(ifit_positive(x) && y >= 0.0f)) {
+  while (!((int32_t)ux > 0 && uy <= 0x80000000ul)) {
     if (++quadrant == 4) {
       return 0;  /* x = y = 0 */
     }
-    const float t = x;
-    x = y;
-    y = -t;
+    const uint32_t t = ux;
+    ux = uy;
+    uy = t ^ 0x80000000ul;  /* -x */
   }
+  memcpy(&x, &ux, sizeof x);
+  memcpy(&y, &uy, sizeof y);
   /* angle >= 30 iff y >= x tan 30, >= 60 iff y >= x tan 60 */
   return (uint8_t)(3 * quadrant + (SQRT3 * y >= x) + (y >= SQRT3 * x));
 }
@@ -40,7 +48,9 @@ static uint8_t bin_of(const float v[3]) {
   /* Band k holds -1 + k/3 <= t < -1 + (k+1)/3, t = z / |h|; t = 1 in band
    * 5: (3 t)^2 |h|^2 = 9 z^2 against |h|^2 and 4 |h|^2. */
   const float z9 = 9.0f * v[2] * v[2];
-  const uint8_t up = v[2] >= 0.0f;  /* -0 too */
+  uint32_t uz;
+  memcpy(&uz, &v[2], sizeof uz);
+  const uint8_t up = uz <= 0x80000000ul;  /* z >= 0, -0 too (the bits of finite z) */
   uint8_t band = up ? 3 : 2;
   float edge = r2;  /* then 4 |h|^2 (exact) */
   for (uint8_t k = 0; k < 2; k++) {

@@ -7,7 +7,6 @@
  */
 #include "ifit_text.h"
 
-#include <float.h>
 #include <math.h>
 #include <string.h>
 
@@ -102,22 +101,18 @@ static void xf_of(xf *x, float v) {
 
 /* ---- float formatting --------------------------------------------------- */
 
-/* The float's bits without the sign, shifted up by one: 0 for a zero,
- * 0xFF000000 or more for inf and nan. */
-static uint32_t magnitude_bits(float v) {
-  uint32_t u;
-  memcpy(&u, &v, sizeof u);
-  return u << 1;
-}
-
 /* Fixed point with `decimals` (0..6) digits after the point, or
  * scientific notation for SCI and for what fixed point cannot hold: one
  * path for both (the same special cases, one conversion). */
 #define SCI 0xFFu
 static IFIT_NOINLINE uint8_t put_float(char *buf, float v, uint8_t decimals) {
   static const char NAMES[] IFIT_FLASH = "0\0nan\0inf";
-  const uint32_t a = magnitude_bits(v);
+  uint32_t u;
+  memcpy(&u, &v, sizeof u);
+  const uint32_t a = u << 1;  /* the bits without the sign: 0 for a zero, 0xFF000000 or more
+                                 for inf and nan */
   const uint8_t finite = a < 0xFF000000ul;
+  const uint8_t neg = (u >> 31) != 0u && a != 0u && a <= 0xFF000000ul;  /* v < 0 */
   xf x;
   if (decimals != SCI && finite) {
     uint32_t q = 0;
@@ -126,10 +121,10 @@ static IFIT_NOINLINE uint8_t put_float(char *buf, float v, uint8_t decimals) {
       q = xf_scale(&x, (int8_t)decimals);
     }
     if (q <= 0x80000000ul) {
-      return put_dec(buf, q, v < 0.0f && q != 0u, (uint8_t)(decimals + 1u), decimals);
+      return put_dec(buf, q, neg && q != 0u, (uint8_t)(decimals + 1u), decimals);
     }
   }
-  char *d = buf + (v < 0.0f);  /* the digits (or name); -0 and nan have no sign */
+  char *d = buf + neg;  /* the digits (or name); -0 and nan have no sign */
   buf[0] = '-';                /* overwritten by the first character when positive */
   if (a == 0u || !finite) {    /* "0", "nan", "inf", "-inf" */
     const uint8_t at = a == 0u ? 0u : a == 0xFF000000ul ? 6u : 2u;
@@ -250,11 +245,13 @@ uint8_t ifit_text_parse_f32(const char *s, float *out) {
     xf x = {w.d, 0};
     (void)xf_scale(&x, (int8_t)w.p);  /* normalises too */
     f = ldexpf((float)x.m, x.e);  /* rounded to 24 bits by the conversion */
-    if (f > FLT_MAX) {
+    uint32_t u;  /* f >= 0: its bits order as it does */
+    memcpy(&u, &f, sizeof u);
+    if (u > 0x7F7FFFFFul) {  /* > FLT_MAX */
       return 0;
     }
-    if (f < FLT_MIN) {
-      f = 0.0f;  /* below the smallest normal: zero */
+    if (u < 0x00800000ul) {  /* < FLT_MIN: below the smallest normal, zero */
+      f = 0.0f;
     }
   }
   *out = neg ? -f : f;
