@@ -51,7 +51,8 @@
 #define IFIT_MAG_FS  LSM303D_MAG_FS_2GAUSS  // +-2 gauss: 0.080 mgauss/count
 #define IFIT_ACC_ODR LSM303D_ACC_ODR_50HZ   // 50 Hz
 #define IFIT_ACC_FS  LSM303D_ACC_FS_2G      // +-2 g: 0.061 mg/count
-#define IFIT_MAG_CHECK_MROI 0               // INT_SRC_M MROI check off
+#define IFIT_MAG_CHECK_MROI 0               // INT_SRC_M MROI check off (1 needs
+                                            // LSM303D_MROI_CHECK 1, include/lsm303d_config.h)
 
 // Poll the sensor's status at most once per millisecond tick: a new sample
 // is seen within about 1 ms, and the bus (and the simulator) is not kept busy

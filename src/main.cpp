@@ -46,6 +46,9 @@ ifit_dev_sensor health;     // handed to the device on a poll's outcome
 
 ifit_device dev;
 
+static_assert(IFIT_MAG_CHECK_MROI <= LSM303D_MROI_CHECK,
+              "check_mroi needs LSM303D_MROI_CHECK (include/lsm303d_config.h)");
+
 void io_write(void *, const char *text, uint8_t len) {
   uart_write(reinterpret_cast<const uint8_t *>(text), len);
 }

@@ -100,7 +100,7 @@ lsm303d_status lsm303d_settings_check(const lsm303d_settings *s) {
   if (s == NULL) return LSM303D_E_BAD_ARG;
   if (s->mag_odr >= LSM303D_MAG_ODR_COUNT || s->mag_fs >= LSM303D_MAG_FS_COUNT ||
       s->acc_odr >= LSM303D_ACC_ODR_COUNT || s->acc_fs >= LSM303D_ACC_FS_COUNT ||
-      s->check_mroi > 1) {
+      s->check_mroi > LSM303D_MROI_CHECK) {
     return LSM303D_E_BAD_SETTINGS;
   }
   /* Datasheet, M_ODR table note: 100 Hz only with the accelerometer in
@@ -319,7 +319,7 @@ static lsm303d_status read_vec(lsm303d_dev *dev, uint8_t is_mag, lsm303d_sample 
 
   st = read_burst(dev, is_mag, raw);
   if (st != LSM303D_OK) return st;
-  if (is_mag && dev->settings.check_mroi) {
+  if (LSM303D_MROI_CHECK && is_mag && dev->settings.check_mroi) {
     st = read_regs(dev, LSM303D_REG_INT_SRC_M, &src, 1);
     if (st != LSM303D_OK) return st;
   }

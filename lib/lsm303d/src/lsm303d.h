@@ -22,6 +22,20 @@
 
 #include <stdint.h>
 
+/* Build option, from an optional lsm303d_config.h on the include path (a
+ * project's own; the ironfit firmware's is include/lsm303d_config.h):
+ * LSM303D_MROI_CHECK 0 leaves out the code of check_mroi (about 46 bytes of
+ * AVR flash), and settings with check_mroi = 1 are then refused as
+ * LSM303D_E_BAD_SETTINGS. Default 1: check_mroi works. */
+#if defined(__has_include)
+#if __has_include("lsm303d_config.h")
+#include "lsm303d_config.h"
+#endif
+#endif
+#ifndef LSM303D_MROI_CHECK
+#define LSM303D_MROI_CHECK 1
+#endif
+
 #ifdef __cplusplus
 extern "C" {
 #endif
@@ -126,7 +140,8 @@ typedef struct {
   uint8_t acc_odr;     /* LSM303D_ACC_ODR_* */
   uint8_t acc_fs;      /* LSM303D_ACC_FS_* */
   uint8_t check_mroi;  /* 1: read INT_SRC_M after each mag sample and flag
-                          MROI (costs one more transaction a sample); 0: off */
+                          MROI (costs one more transaction a sample; needs
+                          LSM303D_MROI_CHECK); 0: off */
 } lsm303d_settings;
 
 /* Magnetometer 25 Hz at +-2 gauss (0.080 mgauss/count, the project's CSV
