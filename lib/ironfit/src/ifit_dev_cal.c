@@ -27,7 +27,9 @@ static void set_saved(ifit_device *dev, uint8_t saved) {
 
 void ifit_dev_set_identity(ifit_device *dev) {
   memset(&dev->cal, 0, sizeof dev->cal);
-  dev->cal.a_inv[0] = dev->cal.a_inv[4] = dev->cal.a_inv[8] = 1.0f;  /* cal get prints it */
+  for (uint8_t i = 0; i < 9u; i += 4u) {
+    dev->cal.a_inv[i] = 1.0f;  /* the diagonal: cal get prints it */
+  }
   set_saved(dev, 0);
 }
 
@@ -244,6 +246,7 @@ IFIT_DEV_CMD(ifit_dev_cmd_cal_store) {
   (void)a, (void)argc;
   const ifit_rec_store *store = dev->io->store;
   ifit_record rec;
+  const ifit_record *shown = &rec;
   const char *ok = IFIT_P("ok cleared\n");
   if (id == IFIT_CMD_CAL_CLEAR) {
     if (ifit_rec_clear(store) != IFIT_REC_OK || ifit_rec_load(store, &rec) != IFIT_REC_E_NONE) {
@@ -258,21 +261,24 @@ IFIT_DEV_CMD(ifit_dev_cmd_cal_store) {
       if (!ifit_dev_has_cal(dev) || cal_saved(dev)) {
         return IFIT_ERR_NOTHING_TO_SAVE;
       }
-      rec = dev->cal;
-      if (save_verified(dev, &rec) != 0u) {
+      /* ifit_rec_save only reads the record, and save_verified sets its
+       * seq only once it is stored: the calibration in use is saved as it
+       * is, no copy. */
+      if (save_verified(dev, &dev->cal) != 0u) {
         return IFIT_ERR_EEPROM;
       }
+      shown = &dev->cal;
       ok = IFIT_P("ok saved seq=" F_U16 R_SEQ "\n");
     } else {
       if (ifit_rec_load(store, &rec) != IFIT_REC_OK) {
         return IFIT_ERR_NONE_STORED;
       }
+      dev->cal = rec;  /* saved: the stored numbers and sequence number */
       ok = IFIT_P("ok loaded seq=" F_U16 R_SEQ "\n");
     }
-    dev->cal = rec;  /* saved: the same numbers, and the stored sequence number */
     set_saved(dev, 1);
   }
-  ifit_dev_print(dev, ok, &rec);
+  ifit_dev_print(dev, ok, shown);
   return 0;
 }
 

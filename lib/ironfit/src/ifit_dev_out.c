@@ -137,18 +137,16 @@ static void field(const ifit_device *dev, uint8_t code, const uint8_t *b, uint8_
     put_ram(dev, code == F_BOARD[0] ? dev->io->board : (const char *)p);
     return;
   }
-  if (code == F_HEX[0]) {
-    static const char HEX[] IFIT_FLASH = "0123456789abcdef";
-    put_flash(dev, IFIT_P("0x"));
-    ifit_dev_ch(dev, (char)ifit_flash_u8(&HEX[*p >> 4]));
-    ifit_dev_ch(dev, (char)ifit_flash_u8(&HEX[*p & 0x0Fu]));
-    return;
-  }
-  if (code == F_ODR[0] && (*p == 3u || *p == 6u || *p == 12u)) {
+  if (code == F_HEX[0]) {  /* 0x and two lower-case digits, into t */
+    t[0] = '0', t[1] = 'x', t[4] = '\0';
+    for (uint8_t i = 0; i < 2; i++) {
+      const uint8_t n = (uint8_t)((i ? *p : *p >> 4) & 0x0Fu);
+      t[2 + i] = (char)(n + (n < 10u ? '0' : 'a' - 10));
+    }
+  } else if (code == F_ODR[0] && (*p == 3u || *p == 6u || *p == 12u)) {
     put_flash(dev, ifit_shell_nth(NAMES, NAMES_COUNT, (uint8_t)(NAMES_ODR + (*p > 3u) + (*p > 6u))));
     return;
-  }
-  if (code <= F_U32[0] || code == F_ODR[0]) {  /* integers, little-endian in memory */
+  } else if (code <= F_U32[0] || code == F_ODR[0]) {  /* integers, little-endian in memory */
     uint32_t u = 0;
     memcpy(&u, p, code == F_U32[0] ? 4u : (code == F_U8[0] || code == F_ODR[0] ? 1u : 2u));
     if (code == F_I16[0]) {
