@@ -48,13 +48,17 @@ static uint8_t planar_coverage(const ifit_engine *e) {
 
 /* Empty sums, no anchor, no residual. */
 static void reset(ifit_engine *e) {
-  ifit_mom_init(&e->mom);
-  ifit_cov_init(&e->cov);
-  memset(e->anchor_c, 0, sizeof e->anchor_c);
-  e->anchor_r = 0;
+  /* anchor_c to the end in one: what ifit_mom_init and ifit_cov_init do
+   * (all bytes 0) and no anchor; then the fields that are not 0 */
+  memset(e->anchor_c, 0, sizeof *e - offsetof(ifit_engine, anchor_c));
   e->anchor_model = IFIT_MODEL_SPHERE;
   e->residual = -1.0f;
 }
+typedef char ifit_eng_check_reset[offsetof(ifit_engine, anchor_c) < offsetof(ifit_engine, anchor_r) &&
+                                          offsetof(ifit_engine, anchor_r) < offsetof(ifit_engine, cov) &&
+                                          offsetof(ifit_engine, cov) < offsetof(ifit_engine, mom) &&
+                                          offsetof(ifit_engine, anchor_model) < offsetof(ifit_engine, anchor_c)
+                                      ? 1 : -1];
 
 /* The anchor from a successful estimate r of `model`, if r's centre (b,
  * counts) and radius (field) round into range; the bins restart when the
