@@ -46,19 +46,16 @@ static uint8_t planar_coverage(const ifit_engine *e) {
           e->anchor_model == IFIT_MODEL_PLANAR);
 }
 
-/* Empty sums, no anchor, no residual. */
+/* Everything but the state to init's values (start then sets its own):
+ * empty sums and bins (what ifit_mom_init and ifit_cov_init do: all bytes
+ * 0), no anchor, no residual; auto, sensor, no target. */
 static void reset(ifit_engine *e) {
-  /* anchor_c to the end in one: what ifit_mom_init and ifit_cov_init do
-   * (all bytes 0) and no anchor; then the fields that are not 0 */
-  memset(e->anchor_c, 0, sizeof *e - offsetof(ifit_engine, anchor_c));
+  memset(&e->model, 0, sizeof *e - offsetof(ifit_engine, model));
   e->anchor_model = IFIT_MODEL_SPHERE;
   e->residual = -1.0f;
 }
-typedef char ifit_eng_check_reset[offsetof(ifit_engine, anchor_c) < offsetof(ifit_engine, anchor_r) &&
-                                          offsetof(ifit_engine, anchor_r) < offsetof(ifit_engine, cov) &&
-                                          offsetof(ifit_engine, cov) < offsetof(ifit_engine, mom) &&
-                                          offsetof(ifit_engine, anchor_model) < offsetof(ifit_engine, anchor_c)
-                                      ? 1 : -1];
+typedef char ifit_eng_check_reset[offsetof(ifit_engine, state) == 0 &&
+                                          offsetof(ifit_engine, model) == 1 ? 1 : -1];
 
 /* The anchor from a successful estimate r of `model`, if r's centre (b,
  * counts) and radius (field) round into range; the bins restart when the
@@ -126,7 +123,7 @@ void ifit_engine_init(ifit_engine *e) {
   if (e == NULL) {
     return;
   }
-  memset(e, 0, sizeof *e);  /* IDLE, auto, sensor, no target */
+  e->state = IFIT_ENG_IDLE;
   reset(e);
 }
 
