@@ -117,22 +117,18 @@ static uint8_t hit(const ifit_cov *c, uint8_t bin) {
   return (uint8_t)((c->bits[bin >> 3] >> (bin & 7u)) & 1u);
 }
 
-/* Bins hit, or with `sectors` the azimuth sectors with a bin hit. */
+/* Bins hit, or with `sectors` the azimuth sectors with a bin hit: each
+ * bin, or each sector with the bins of every band in it. */
 static uint8_t hits(const ifit_cov *c, uint8_t sectors) {
   uint8_t n = 0;
   if (c != NULL) {
-    for (uint8_t s = 0; s < IFIT_COV_SECTORS; s++) {
+    const uint8_t step = sectors ? IFIT_COV_SECTORS : IFIT_COV_BINS;
+    for (uint8_t s = 0; s < step; s++) {
       uint8_t any = 0;
-      for (uint8_t band = 0; band < IFIT_COV_BANDS; band++) {
-        const uint8_t h = hit(c, (uint8_t)(band * IFIT_COV_SECTORS + s));
-        any |= h;
-        if (!sectors) {
-          n = (uint8_t)(n + h);
-        }
+      for (uint8_t bin = s; bin < IFIT_COV_BINS; bin = (uint8_t)(bin + step)) {
+        any |= hit(c, bin);
       }
-      if (sectors) {
-        n = (uint8_t)(n + any);
-      }
+      n = (uint8_t)(n + any);
     }
   }
   return n;

@@ -205,12 +205,17 @@ static IFIT_NOINLINE uint8_t scan(const char *s, dec *w, uint8_t real, uint8_t *
   if (real && seen && (*s | 0x20) == 'e') {
     s++;
     const uint8_t eneg = sign(&s);
-    dec ex;
-    memset(&ex, 0, sizeof ex);
+    int16_t e = 0;
     at = s;
-    s = digits(s, &ex, 0);
+    for (; is_digit(*s); s++) {
+      if (e <= 999) {
+        e = (int16_t)(e * 10 + (*s - '0'));
+      }
+    }
     seen = s != at;
-    const int16_t e = ex.p != 0 || ex.d > 999u ? 999 : (int16_t)ex.d;  /* beyond: over- or underflow */
+    if (e > 999) {
+      e = 999;  /* beyond: over- or underflow */
+    }
     w->p = (int16_t)(eneg ? w->p - e : w->p + e);
   }
   return (uint8_t)(seen && *s == '\0');
