@@ -128,6 +128,15 @@ static const char EVENT_LINE[] IFIT_FLASH =
     REPORT F_IF X_GOOD TAIL F_FI "\n";
 typedef char ifit_dev_check_ok_is_zero[IFIT_OK == 0 && IFIT_REC_OK == 0 && IFIT_REC_SRC_BOARD == 0 ? 1 : -1];
 
+typedef char ifit_dev_check_report_copy[
+    offsetof(report, rec) == 0 && offsetof(ifit_record, a_inv) == offsetof(ifit_result, a_inv) &&
+            offsetof(ifit_record, coverage) == offsetof(ifit_result, coverage) &&
+            sizeof(ifit_record) == offsetof(ifit_record, coverage) + sizeof(float) &&
+            offsetof(report, mres) == sizeof(ifit_record) &&
+            offsetof(report, mres) == offsetof(ifit_result, model_residual) &&
+            sizeof(((report *)0)->mres) == sizeof(((ifit_result *)0)->model_residual)
+        ? 1 : -1];
+
 /* After a solve: for a good fit of a sensor collection, make it the
  * calibration in use (saved first with autosave); then report it (cal stop:
  * `* result` lines and the final line; a collection that ended by itself:
@@ -138,9 +147,9 @@ static IFIT_NOINLINE void finish(ifit_device *dev, const ifit_result *res, uint8
   x.rec.model = res->model;
   x.rec.full_scale_gauss = dev->coll_fs;
   x.rec.n = res->n;
-  memcpy(x.rec.a_inv, res->a_inv,
-         offsetof(ifit_record, coverage) + sizeof x.rec.coverage - offsetof(ifit_record, a_inv));
-  memcpy(x.mres, res->model_residual, sizeof x.mres);
+  /* a_inv .. coverage and the model residuals: at the same offsets in both
+   * (checked below), so one copy */
+  memcpy(x.rec.a_inv, res->a_inv, offsetof(report, mres) + sizeof x.mres - offsetof(ifit_record, a_inv));
   x.status = res->status;
   x.branch = res->branch;
   x.reason = res->reason;
