@@ -217,8 +217,10 @@ ifit_eng_status ifit_engine_stop(ifit_engine *e, ifit_result *out, void *work) {
  * middle bands the horizontal axis of their sector's quarter, sectors
  * 11, 0, 1 (azimuths 330..60 degrees) for +x, then +y, -x, -y. A planar
  * collection counts sectors only. */
-static const uint8_t QUARTER_HINT[4] IFIT_FLASH = {
-  IFIT_ENG_HINT_PX, IFIT_ENG_HINT_PY, IFIT_ENG_HINT_NX, IFIT_ENG_HINT_NY,
+static const uint8_t SECTOR_HINT[IFIT_COV_SECTORS] IFIT_FLASH = {  /* by sector */
+  IFIT_ENG_HINT_PX, IFIT_ENG_HINT_PX, IFIT_ENG_HINT_PY, IFIT_ENG_HINT_PY,
+  IFIT_ENG_HINT_PY, IFIT_ENG_HINT_NX, IFIT_ENG_HINT_NX, IFIT_ENG_HINT_NX,
+  IFIT_ENG_HINT_NY, IFIT_ENG_HINT_NY, IFIT_ENG_HINT_NY, IFIT_ENG_HINT_PX,
 };
 
 static IFIT_NOINLINE uint8_t turn_hint(const ifit_engine *e) {
@@ -234,11 +236,12 @@ static IFIT_NOINLINE uint8_t turn_hint(const ifit_engine *e) {
       hit |= (uint8_t)(e->cov.bits[b >> 3] >> (b & 7u));  /* planar: the sector in any band */
     }
     if (!(hit & 1u)) {
-      const uint8_t band = planar ? 1u : (uint8_t)(bin / IFIT_COV_SECTORS);
+      /* the bottom band, the top band (planar: bins 0..11 are the sectors) or
+       * the sector's axis */
       const uint8_t sector = (uint8_t)(bin % IFIT_COV_SECTORS);
-      count[band == 0u                     ? IFIT_ENG_HINT_NZ
-            : band == IFIT_COV_BANDS - 1u ? IFIT_ENG_HINT_PZ
-                                          : ifit_flash_u8(&QUARTER_HINT[((sector + 1u) / 3u) & 3u])]++;
+      count[!planar && bin < IFIT_COV_SECTORS           ? IFIT_ENG_HINT_NZ
+            : bin >= IFIT_COV_BINS - IFIT_COV_SECTORS ? IFIT_ENG_HINT_PZ
+                                                       : ifit_flash_u8(&SECTOR_HINT[sector])]++;
     }
   }
   uint8_t best = IFIT_ENG_HINT_NONE;  /* the most empty bins; the first on a tie */
