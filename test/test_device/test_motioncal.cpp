@@ -227,6 +227,10 @@ TEST(MotionCal, TheShellKeepsAnsweringAndAPacketOutsideTheModeIsIgnored) {
   b.bytes(packet(good_cal()));
   b.take();
   EXPECT_EQ(last(b.cmd("ping")), "ok pong");  // the packet's bytes never reached the shell
+  // `cal clear` ends the calibrated streams, not this one (it needs no calibration)
+  EXPECT_EQ(last(b.cmd("cal clear")).rfind("ok", 0), 0u);
+  b.sample(100, 200, 300, 5000);
+  EXPECT_EQ(last(crlf_lines(b)), "Raw:0,0,8192,0,0,0,8,16,24");
   EXPECT_EQ(last(b.cmd("stop")), "ok stopped");
   const ifit_record before = b.dev.cal;
   McCal other = good_cal();

@@ -27,7 +27,9 @@ void ifit_dev_set_saved(ifit_device *dev, uint8_t saved) {
 
 void ifit_dev_set_identity(ifit_device *dev) {
   memset(&dev->cal, 0, sizeof dev->cal);
-  dev->cal.a_inv[0] = dev->cal.a_inv[4] = dev->cal.a_inv[8] = 1.0f;  /* cal get prints it */
+  for (uint8_t i = 0; i < 9u; i += 4u) {
+    dev->cal.a_inv[i] = 1.0f;  /* the diagonal: cal get prints it */
+  }
   ifit_dev_set_saved(dev, 0);
 }
 
@@ -126,6 +128,15 @@ static const char EVENT_LINE[] IFIT_FLASH =
     REPORT F_IF X_GOOD TAIL F_FI "\n";
 typedef char ifit_dev_check_ok_is_zero[IFIT_OK == 0 && IFIT_REC_OK == 0 && IFIT_REC_SRC_BOARD == 0 ? 1 : -1];
 
+typedef char ifit_dev_check_report_copy[
+    offsetof(report, rec) == 0 && offsetof(ifit_record, a_inv) == offsetof(ifit_result, a_inv) &&
+            offsetof(ifit_record, coverage) == offsetof(ifit_result, coverage) &&
+            sizeof(ifit_record) == offsetof(ifit_record, coverage) + sizeof(float) &&
+            offsetof(report, mres) == sizeof(ifit_record) &&
+            offsetof(report, mres) == offsetof(ifit_result, model_residual) &&
+            sizeof(((report *)0)->mres) == sizeof(((ifit_result *)0)->model_residual)
+        ? 1 : -1];
+
 /* After a solve: for a good fit of a sensor collection, make it the
  * calibration in use (saved first with autosave); then report it (cal stop:
  * `* result` lines and the final line; a collection that ended by itself:
@@ -136,9 +147,9 @@ static IFIT_NOINLINE void finish(ifit_device *dev, const ifit_result *res, uint8
   x.rec.model = res->model;
   x.rec.full_scale_gauss = dev->coll_fs;
   x.rec.n = res->n;
-  memcpy(x.rec.a_inv, res->a_inv,
-         offsetof(ifit_record, coverage) + sizeof x.rec.coverage - offsetof(ifit_record, a_inv));
-  memcpy(x.mres, res->model_residual, sizeof x.mres);
+  /* a_inv .. coverage and the model residuals: at the same offsets in both
+   * (checked below), so one copy */
+  memcpy(x.rec.a_inv, res->a_inv, offsetof(report, mres) + sizeof x.mres - offsetof(ifit_record, a_inv));
   x.status = res->status;
   x.branch = res->branch;
   x.reason = res->reason;
@@ -244,13 +255,14 @@ IFIT_DEV_CMD(ifit_dev_cmd_cal_store) {
   (void)a, (void)argc;
   const ifit_rec_store *store = dev->io->store;
   ifit_record rec;
+  const ifit_record *shown = &rec;
   const char *ok = IFIT_P("ok cleared\n");
   if (id == IFIT_CMD_CAL_CLEAR) {
     if (ifit_rec_clear(store) != IFIT_REC_OK || ifit_rec_load(store, &rec) != IFIT_REC_E_NONE) {
       return IFIT_ERR_EEPROM;
     }
     ifit_dev_set_identity(dev);
-    if (dev->stream_kind != IFIT_DEV_STREAM_RAW) {
+    if (dev->stream_kind != IFIT_DEV_STREAM_RAW && dev->stream_kind != IFIT_DEV_STREAM_MOTIONCAL) {
       dev->stream_kind = IFIT_DEV_STREAM_NONE;  /* calibrated kinds need a calibration */
     }
   } else {
@@ -258,21 +270,24 @@ IFIT_DEV_CMD(ifit_dev_cmd_cal_store) {
       if (!ifit_dev_has_cal(dev) || cal_saved(dev)) {
         return IFIT_ERR_NOTHING_TO_SAVE;
       }
-      rec = dev->cal;
-      if (ifit_dev_save_verified(dev, &rec) != 0u) {
+      /* ifit_rec_save only reads the record, and save_verified sets its
+       * seq only once it is stored: the calibration in use is saved as it
+       * is, no copy. */
+      if (ifit_dev_save_verified(dev, &dev->cal) != 0u) {
         return IFIT_ERR_EEPROM;
       }
+      shown = &dev->cal;
       ok = IFIT_P("ok saved seq=" F_U16 R_SEQ "\n");
     } else {
       if (ifit_rec_load(store, &rec) != IFIT_REC_OK) {
         return IFIT_ERR_NONE_STORED;
       }
+      dev->cal = rec;  /* saved: the stored numbers and sequence number */
       ok = IFIT_P("ok loaded seq=" F_U16 R_SEQ "\n");
     }
-    dev->cal = rec;  /* saved: the same numbers, and the stored sequence number */
     ifit_dev_set_saved(dev, 1);
   }
-  ifit_dev_print(dev, ok, &rec);
+  ifit_dev_print(dev, ok, shown);
   return 0;
 }
 

@@ -46,15 +46,16 @@ static uint8_t planar_coverage(const ifit_engine *e) {
           e->anchor_model == IFIT_MODEL_PLANAR);
 }
 
-/* Empty sums, no anchor, no residual. */
+/* Everything but the state to init's values (start then sets its own):
+ * empty sums and bins (what ifit_mom_init and ifit_cov_init do: all bytes
+ * 0), no anchor, no residual; auto, sensor, no target. */
 static void reset(ifit_engine *e) {
-  ifit_mom_init(&e->mom);
-  ifit_cov_init(&e->cov);
-  memset(e->anchor_c, 0, sizeof e->anchor_c);
-  e->anchor_r = 0;
+  memset(&e->model, 0, sizeof *e - offsetof(ifit_engine, model));
   e->anchor_model = IFIT_MODEL_SPHERE;
   e->residual = -1.0f;
 }
+typedef char ifit_eng_check_reset[offsetof(ifit_engine, state) == 0 &&
+                                          offsetof(ifit_engine, model) == 1 ? 1 : -1];
 
 /* The anchor from a successful estimate r of `model`, if r's centre (b,
  * counts) and radius (field) round into range; the bins restart when the
@@ -122,7 +123,7 @@ void ifit_engine_init(ifit_engine *e) {
   if (e == NULL) {
     return;
   }
-  memset(e, 0, sizeof *e);  /* IDLE, auto, sensor, no target */
+  e->state = IFIT_ENG_IDLE;
   reset(e);
 }
 
@@ -169,11 +170,11 @@ ifit_eng_status ifit_engine_add(ifit_engine *e, int16_t x, int16_t y, int16_t z,
   }
   if (e->anchor_r != 0u) {  /* bin the direction about the anchor */
     const int16_t v[3] = {x, y, e->anchor_model == IFIT_MODEL_PLANAR ? 0 : z};
-    float h[3];
+    int32_t h[3];
     for (uint8_t i = 0; i < 3; i++) {
-      h[i] = (float)((int32_t)v[i] - e->anchor_c[i]);
+      h[i] = (int32_t)v[i] - e->anchor_c[i];
     }
-    (void)ifit_cov_add(&e->cov, h);
+    (void)ifit_cov_add_counts(&e->cov, h);
   }
   if (e->mom.n % IFIT_ENG_ESTIMATE_EVERY == 0u) {
     IFIT_MARK_BEGIN(IFIT_MARK_ESTIMATE);
@@ -216,8 +217,10 @@ ifit_eng_status ifit_engine_stop(ifit_engine *e, ifit_result *out, void *work) {
  * middle bands the horizontal axis of their sector's quarter, sectors
  * 11, 0, 1 (azimuths 330..60 degrees) for +x, then +y, -x, -y. A planar
  * collection counts sectors only. */
-static const uint8_t QUARTER_HINT[4] IFIT_FLASH = {
-  IFIT_ENG_HINT_PX, IFIT_ENG_HINT_PY, IFIT_ENG_HINT_NX, IFIT_ENG_HINT_NY,
+static const uint8_t SECTOR_HINT[IFIT_COV_SECTORS] IFIT_FLASH = {  /* by sector */
+  IFIT_ENG_HINT_PX, IFIT_ENG_HINT_PX, IFIT_ENG_HINT_PY, IFIT_ENG_HINT_PY,
+  IFIT_ENG_HINT_PY, IFIT_ENG_HINT_NX, IFIT_ENG_HINT_NX, IFIT_ENG_HINT_NX,
+  IFIT_ENG_HINT_NY, IFIT_ENG_HINT_NY, IFIT_ENG_HINT_NY, IFIT_ENG_HINT_PX,
 };
 
 static IFIT_NOINLINE uint8_t turn_hint(const ifit_engine *e) {
@@ -233,11 +236,12 @@ static IFIT_NOINLINE uint8_t turn_hint(const ifit_engine *e) {
       hit |= (uint8_t)(e->cov.bits[b >> 3] >> (b & 7u));  /* planar: the sector in any band */
     }
     if (!(hit & 1u)) {
-      const uint8_t band = planar ? 1u : (uint8_t)(bin / IFIT_COV_SECTORS);
+      /* the bottom band, the top band (planar: bins 0..11 are the sectors) or
+       * the sector's axis */
       const uint8_t sector = (uint8_t)(bin % IFIT_COV_SECTORS);
-      count[band == 0u                     ? IFIT_ENG_HINT_NZ
-            : band == IFIT_COV_BANDS - 1u ? IFIT_ENG_HINT_PZ
-                                          : ifit_flash_u8(&QUARTER_HINT[((sector + 1u) / 3u) & 3u])]++;
+      count[!planar && bin < IFIT_COV_SECTORS           ? IFIT_ENG_HINT_NZ
+            : bin >= IFIT_COV_BINS - IFIT_COV_SECTORS ? IFIT_ENG_HINT_PZ
+                                                       : ifit_flash_u8(&SECTOR_HINT[sector])]++;
     }
   }
   uint8_t best = IFIT_ENG_HINT_NONE;  /* the most empty bins; the first on a tie */
