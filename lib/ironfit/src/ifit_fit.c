@@ -96,8 +96,12 @@ static int8_t scale_exponent(float sigma2) {
  * docs/MODELS.md and eigen-decomposed: for axis and full the Frobenius
  * answer stands only for an ellipsoid outside the k = 4 set; otherwise the
  * Li-Griffiths (or, for planar, Fitzgibbon) answer is solved and stands. */
-static ifit_status solve_quadric(const ifit_reduced *r, ifit_model model, ifit_branch_work *work,
-                                 float *v1_norm2, ifit_result *out) {
+/* Out of line, as are the stages it calls: inlined into solve_model,
+ * their spill slots land past byte 63 of its 400-byte frame, where every
+ * access costs the AVR 8 bytes of address arithmetic. */
+IFIT_NOINLINE static ifit_status solve_quadric(const ifit_reduced *r, ifit_model model,
+                                               ifit_branch_work *work, float *v1_norm2,
+                                               ifit_result *out) {
   uint8_t branch = model == IFIT_MODEL_AXIS || model == IFIT_MODEL_FULL ? IFIT_BRANCH_FROBENIUS
                                                                          : IFIT_BRANCH_LG;
   for (;;) {

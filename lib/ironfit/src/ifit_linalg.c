@@ -151,6 +151,7 @@ IFIT_NOINLINE static void jacobi_rotate(float *a, float *v, uint8_t n, uint8_t p
 }
 
 uint8_t ifit_jacobi(float *a, float *v, uint8_t n, float tol2) {
+  IFIT_SAVES("r8");  /* closes the gap r8 in r4..r17 (see ifit_pgm.h) */
   /* Rotations keep the Frobenius norm, so the target is fixed; an entry
    * whose square is below target / 32 is skipped, which ends the sweeps
    * once all are (n <= 6: at most 30 of them, so their squares then sum to

@@ -193,8 +193,11 @@ int16_t ifit_mom_rounded_mean(int32_t s, uint16_t n) {
   return (int16_t)(s < 0 ? -q : q);
 }
 
-void ifit_mom_centred_sums(const ifit_moments *m, const int16_t c[3],
-                           ifit_i96 s[IFIT_MOM_COUNT]) {
+/* Out of line: inlined into ifit_mom_centre, its spill slots would sit
+ * above the 420 bytes of sums, past the AVR's 63-byte reach of Y + d (8
+ * bytes of address arithmetic per access). */
+IFIT_NOINLINE void ifit_mom_centred_sums(const ifit_moments *m, const int16_t c[3],
+                                         ifit_i96 s[IFIT_MOM_COUNT]) {
   for (uint8_t i = 0; i < IFIT_MOM_COUNT; i++) {
     get_sum(m, i, &s[i]);
   }

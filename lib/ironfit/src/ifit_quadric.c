@@ -18,9 +18,13 @@
  * negated if trace(Q) < 0. Q is v's first six, packed (a; h b; g f c):
  * for dim 2 its first three. */
 static void signed_copy(const float *v, uint8_t dim, float *out, uint8_t count) {
-  const uint8_t neg = ifit_positive(-(v[0] + v[2] + (dim == 3 ? v[5] : 0.0f)));
-  for (uint8_t i = 0; i < count; i++) {
-    out[i] = neg ? -v[i] : v[i];
+  /* negation flips the sign bit, the top bit of a float's last byte
+   * (little-endian, like ifit_i96): decided once, applied bytewise */
+  const uint8_t sign = (uint8_t)(ifit_positive(-(v[0] + v[2] + (dim == 3 ? v[5] : 0.0f))) << 7);
+  const uint8_t *s = (const uint8_t *)v;
+  uint8_t *d = (uint8_t *)out;
+  for (uint8_t i = 0; i < (uint8_t)(4u * count); i++) {
+    d[i] = (uint8_t)(s[i] ^ ((i & 3u) == 3u ? sign : 0u));
   }
 }
 
@@ -84,8 +88,9 @@ IFIT_NOINLINE static uint8_t plausible(const float *e, uint8_t n) {
   return 1;
 }
 
-ifit_status ifit_quadric_calibrate(const ifit_quadric *q, const int16_t c[3], int8_t k,
-                                   ifit_result *out, float *s_out) {
+/* Out of line: see solve_quadric in ifit_fit.c (flash). */
+IFIT_NOINLINE ifit_status ifit_quadric_calibrate(const ifit_quadric *q, const int16_t c[3],
+                                                 int8_t k, ifit_result *out, float *s_out) {
   const uint8_t n = q->dim;
   const float *e = q->e;
   const float *u = q->u;  /* row i: component i of every eigenvector */

@@ -188,8 +188,10 @@ static void build_k(const ifit_reduced *r, const int8_t *c, float *k) {
   }
 }
 
-ifit_status ifit_solve_branch(const ifit_reduced *r, ifit_model model, uint8_t branch,
-                              ifit_branch_work *work, float *v1_norm2) {
+/* Out of line: see solve_quadric in ifit_fit.c (flash). */
+IFIT_NOINLINE ifit_status ifit_solve_branch(const ifit_reduced *r, ifit_model model,
+                                            uint8_t branch, ifit_branch_work *work,
+                                            float *v1_norm2) {
   const uint8_t p = r->p, q = r->q, n = r->n;
   float *k = work->solve.k, *w = work->solve.w;
   const int8_t *c = C_TABLE[branch == IFIT_BRANCH_FROBENIUS ? model + 2 : model - 1];
