@@ -224,6 +224,7 @@ IFIT_NOINLINE void ifit_mom_centred_sums(const ifit_moments *m, const int16_t c[
 /* The 420 bytes of exact sums live only in this frame, which is gone
  * before the float solve needs its own stack. */
 void ifit_mom_centre(const ifit_moments *m, ifit_centred *out) {
+  IFIT_SAVES("r8", "r9");  /* closes the gap in r2..r17 (see ifit_pgm.h) */
   ifit_i96 s[IFIT_MOM_COUNT];
   out->n = m->n;
   for (uint8_t i = 0; i < 3; i++) {
