@@ -15,6 +15,9 @@
 
 #include "ifit_pgm.h"
 
+/* The helpers below are IFIT_NOINLINE: with -flto avr-gcc would copy each
+ * into every caller, which costs more flash than the calls (measured). */
+
 uint8_t ifit_finite(const float *x, uint8_t n) {
   while (n--) {
     if (!isfinite(*x++)) {
@@ -24,11 +27,11 @@ uint8_t ifit_finite(const float *x, uint8_t n) {
   return 1;
 }
 
-uint8_t ifit_positive(float x) {
+IFIT_NOINLINE uint8_t ifit_positive(float x) {
   return x > 0.0f;
 }
 
-uint8_t ifit_pk(uint8_t i, uint8_t j) {
+IFIT_NOINLINE uint8_t ifit_pk(uint8_t i, uint8_t j) {
   return i >= j ? IFIT_PK(i, j) : IFIT_PK(j, i);
 }
 
@@ -41,7 +44,7 @@ float ifit_dot(const float *a, const float *b, uint8_t n) {
   return s;
 }
 
-void ifit_axpy(float *y, const float *x, float a, uint8_t n) {
+IFIT_NOINLINE void ifit_axpy(float *y, const float *x, float a, uint8_t n) {
   IFIT_SAVES("r12", "r13", "r17");
   while (n--) {
     *y++ += a * *x++;
