@@ -255,6 +255,7 @@ static const float limits[4][2] IFIT_FLASH = {
 
 /* lo <= x <= hi for limit pair k (-0 counts as 0); false for NaN. */
 static IFIT_NOINLINE uint8_t in_range(float x, uint8_t k) {
+  IFIT_SAVES("r16", "r17");  /* closes the gap above r12..r15 (see ifit_pgm.h) */
   return x >= flash_f32(&limits[k][0]) && x <= flash_f32(&limits[k][1]);
 }
 
