@@ -88,7 +88,6 @@ static uint8_t magnitude(const ifit_i96 *v, uint8_t m[I96_BYTES]) {
 }
 
 float ifit_i96_to_float(const ifit_i96 *v) {
-  IFIT_SAVES("r14");
   uint8_t m[I96_BYTES];
   const uint8_t neg = magnitude(v, m);
   int8_t top = I96_BYTES - 1;

@@ -36,7 +36,6 @@ IFIT_NOINLINE uint8_t ifit_pk(uint8_t i, uint8_t j) {
 }
 
 float ifit_dot(const float *a, const float *b, uint8_t n) {
-  IFIT_SAVES("r16");
   float s = 0.0f;
   while (n--) {
     s += *a++ * *b++;
