@@ -70,13 +70,15 @@ static ifit_status shape(const ifit_centred *cd, uint8_t dim) {
    * the sort, the ones below flat are the smallest, so dim - 1 of them is
    * a line (and all of them when none is positive). */
   float top = 0.0f;
-  for (uint8_t i = 0, d = 0; i < dim; i++, d = (uint8_t)(d + i + 1)) {  /* d = IFIT_PK(i, i) */
-    top = fmaxf(top, l[d]);
+  const float *d = l;  /* walks the diagonal: IFIT_PK(i, i) */
+  for (uint8_t i = 0; i < dim; i++, d += i + 1) {
+    top = fmaxf(top, *d);
   }
   const float flat = IFIT_FLAT_RATIO * top;
   uint8_t low = 0;
-  for (uint8_t i = 0, d = 0; i < dim; i++, d = (uint8_t)(d + i + 1)) {
-    low = (uint8_t)(low + (l[d] <= flat));
+  d = l;
+  for (uint8_t i = 0; i < dim; i++, d += i + 1) {
+    low = (uint8_t)(low + (*d <= flat));
   }
   if (low >= dim - 1) {
     return IFIT_E_COLLINEAR;
