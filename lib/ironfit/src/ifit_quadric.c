@@ -101,8 +101,9 @@ IFIT_NOINLINE ifit_status ifit_quadric_calibrate(const ifit_quadric *q, const in
    * s = u_lin^T Q^-1 u_lin - d = t . z - d */
   float t[3], z[3];  /* n of each used */
   memset(t, 0, sizeof t);
-  for (uint8_t i = 0; i < n; i++) {
-    ifit_axpy(t, u + i * n, q->v[6 + i], n);
+  const float *ui = u;
+  for (uint8_t i = 0; i < n; i++, ui += n) {
+    ifit_axpy(t, ui, q->v[6 + i], n);
   }
   for (uint8_t j = 0; j < n; j++) {
     z[j] = t[j] / e[j];
@@ -119,7 +120,7 @@ IFIT_NOINLINE ifit_status ifit_quadric_calibrate(const ifit_quadric *q, const in
     t[j] = ldexpf(sqrtf(e[j] / s), -k);
     inv_volume *= t[j];
   }
-  const float *ui = u;
+  ui = u;
   for (uint8_t i = 0; i < n; i++, ui += n) {
     out->b[i] = (float)c[i] - ldexpf(ifit_dot(ui, z, n), k);
     float y[3];  /* row i of U diag(t) */
