@@ -174,6 +174,7 @@ static void build_k(const ifit_reduced *r, const int8_t *c, float *k) {
   IFIT_SAVES("r17");
   const uint8_t p = r->p;
   float *x = k + IFIT_PK(p - 1, 0);
+  float *row = k;  /* the packed rows, one after the other */
   for (uint8_t i = 0; i < p; i++) {
     for (uint8_t j = 0; j < p; j++) {
       x[j] = i == j ? 1.0f : 0.0f;
@@ -181,9 +182,8 @@ static void build_k(const ifit_reduced *r, const int8_t *c, float *k) {
     ifit_tri_solve_t(r->f, r->n, x, r->q);
     apply_c(c, x, p);
     ifit_tri_solve(r->f, r->n, x, r->q);
-    float *row = k + IFIT_PK(i, 0);
     for (uint8_t j = 0; j <= i; j++) {
-      row[j] = x[j];  /* for the last row, in place */
+      *row++ = x[j];  /* for the last row, in place */
     }
   }
 }
