@@ -198,8 +198,9 @@ int16_t ifit_mom_rounded_mean(int32_t s, uint16_t n) {
  * bytes of address arithmetic per access). */
 IFIT_NOINLINE void ifit_mom_centred_sums(const ifit_moments *m, const int16_t c[3],
                                          ifit_i96 s[IFIT_MOM_COUNT]) {
+  ifit_i96 *si = s;
   for (uint8_t i = 0; i < IFIT_MOM_COUNT; i++) {
-    get_sum(m, i, &s[i]);
+    get_sum(m, i, si++);
   }
   /* Translate by t = -c along each axis with the Taylor shift: round r
    * (1..4) adds t S[.., a - 1, ..] to every S[.., a, ..] with a >= r, higher
@@ -232,7 +233,8 @@ void ifit_mom_centre(const ifit_moments *m, ifit_centred *out) {
   }
   ifit_mom_centred_sums(m, out->c, s);
   const float n = (float)m->n;
-  for (uint8_t i = 0; i < IFIT_MOM_COUNT; i++) {
-    out->mu[i] = ifit_i96_to_float(&s[i]) / n;
+  const ifit_i96 *si = s;
+  for (float *mu = out->mu; mu < out->mu + IFIT_MOM_COUNT; mu++) {
+    *mu = ifit_i96_to_float(si++) / n;
   }
 }
