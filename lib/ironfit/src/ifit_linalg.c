@@ -212,8 +212,8 @@ uint8_t ifit_top_eigvec(float *k, uint8_t n, float mu_bound, float *w) {
       return 0;
     }
     const float inv = 1.0f / len;
-    for (uint8_t i = 0; i < n; i++) {
-      w[i] *= inv;
+    for (float *wi = w; wi < w + n; wi++) {
+      *wi *= inv;
     }
     if (fabsf(len - growth) <= IFIT_INVERSE_SETTLED * len) {
       break;

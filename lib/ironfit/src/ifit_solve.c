@@ -229,12 +229,13 @@ IFIT_NOINLINE ifit_status ifit_solve_branch(const ifit_reduced *r, ifit_model mo
   *v1_norm2 = ifit_dot(x + q, x + q, p);
   float *v = work->quad.v;  /* K's first floats: spent */
   memset(v, 0, IFIT_NV * sizeof *v);
-  for (uint8_t j = 0; j < n; j++) {
-    const uint8_t col = ifit_flash_u8(&r->col[j]);
+  const uint8_t *cols = r->col;
+  for (const float *xj = x; xj < x + n; xj++) {
+    const uint8_t col = ifit_flash_u8(cols++);
     if (col == R2) {
-      v[0] = v[2] = v[5] = x[j];  /* a = b = c */
+      v[0] = v[2] = v[5] = *xj;  /* a = b = c */
     } else {
-      v[ifit_flash_u8(&V_POS[col])] = x[j];
+      v[ifit_flash_u8(&V_POS[col])] = *xj;
     }
   }
   return IFIT_OK;
