@@ -140,15 +140,14 @@ IFIT_NOINLINE static void jacobi_rotate(float *a, float *v, uint8_t n, uint8_t p
   *app -= t;
   *aqq += t;
   *aqp = 0.0f;
-  uint8_t vr = 0;  /* row r of v */
   for (uint8_t r = 0; r < n; r++) {
     if (r != p && r != q) {
       rotate(elem(a, r, p), elem(a, r, q), cs);
     }
     if (v != NULL) {
-      rotate(v + vr + p, v + vr + q, cs);
+      rotate(v + p, v + q, cs);
+      v += n;  /* row r + 1 of v */
     }
-    vr = (uint8_t)(vr + n);
   }
 }
 
