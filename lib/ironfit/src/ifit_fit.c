@@ -58,9 +58,9 @@ static ifit_status shape(const ifit_centred *cd, uint8_t dim) {
   }
   /* cov = mean(x_i x_j) - mean(x_i) mean(x_j); |mean - c| <= 1/2 */
   float l[IFIT_PK_SIZE(3)];
-  for (uint8_t i = 0; i < IFIT_PK_SIZE(3); i++) {
-    const uint8_t *s = COV_SUMS[i];
-    l[i] = mu[ifit_flash_u8(&s[0])] - mu[ifit_flash_u8(&s[1])] * mu[ifit_flash_u8(&s[2])];
+  const uint8_t *s = COV_SUMS[0];
+  for (float *li = l; li < l + IFIT_PK_SIZE(3); li++, s += 3) {
+    *li = mu[ifit_flash_u8(&s[0])] - mu[ifit_flash_u8(&s[1])] * mu[ifit_flash_u8(&s[2])];
   }
   if (!ifit_jacobi(l, NULL, dim, IFIT_JACOBI_FULL)) {
     return IFIT_E_NUMERIC;

@@ -157,12 +157,13 @@ IFIT_NOINLINE static void apply_c(const int8_t *c, float *x, uint8_t p) {
     sum += x[m];
   }
   sum *= (float)ifit_flash_i8(&c[C_OFF]);
-  for (uint8_t m = 0; m < p; m++) {
-    float y = (float)ifit_flash_i8(&c[C_DIAG + m]) * x[m];
+  const int8_t *d = c + C_DIAG;
+  for (uint8_t m = 0; m < p; m++, x++) {
+    float y = (float)ifit_flash_i8(d++) * *x;
     if (m < blk) {
       y += sum;
     }
-    x[m] = y;
+    *x = y;
   }
 }
 
