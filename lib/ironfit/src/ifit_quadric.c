@@ -77,11 +77,12 @@ IFIT_NOINLINE static float cube_root(float x) {
 /* 1 if every eigenvalue is positive and sqrt(e_max / e_min) <= 20. */
 IFIT_NOINLINE static uint8_t plausible(const float *e, uint8_t n) {
   float hi = 0.0f;
-  for (uint8_t k = 0; k < n; k++) {
-    hi = fmaxf(hi, e[k]);
+  const float *end = e + n, *ek;
+  for (ek = e; ek < end; ek++) {
+    hi = fmaxf(hi, *ek);
   }
-  for (uint8_t k = 0; k < n; k++) {  /* the smallest decides */
-    if (!(ifit_positive(e[k]) && hi <= IFIT_MAX_AXIS_RATIO2 * e[k])) {
+  for (ek = e; ek < end; ek++) {  /* the smallest decides */
+    if (!(ifit_positive(*ek) && hi <= IFIT_MAX_AXIS_RATIO2 * *ek)) {
       return 0;
     }
   }
