@@ -288,7 +288,9 @@ ifit_rec_status ifit_rec_validate(const ifit_record *r) {
   s++;  /* offset */
   for (k = 0; k < 3; k++) {
     if (!in_range(r->b[k], LIM_OFFSET)) return s;
-    diag = fmaxf(diag, fabsf(a[4 * k]));  /* largest |a_kk|: the matrix's scale */
+  }
+  for (const float *d = a; d < a + 9; d += 4) {
+    diag = fmaxf(diag, fabsf(*d));  /* largest |a_kk|: the matrix's scale */
   }
   s++;  /* asymmetric */
   tol = diag * IFIT_REC_SYM_TOL;
