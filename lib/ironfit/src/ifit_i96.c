@@ -17,7 +17,7 @@ void ifit_i96_load(ifit_i96 *r, const void *src, uint8_t width, uint8_t is_signe
   uint8_t *d = (uint8_t *)r->w;
   const uint8_t fill = (uint8_t)(is_signed && (s[width - 1] & 0x80u) ? 0xFFu : 0u);
   for (uint8_t i = 0; i < I96_BYTES; i++) {
-    d[i] = i < width ? s[i] : fill;
+    *d++ = i < width ? *s++ : fill;
   }
 }
 
@@ -80,8 +80,8 @@ static uint8_t magnitude(const ifit_i96 *v, uint8_t m[I96_BYTES]) {
   const uint8_t flip = (uint8_t)-neg;
   uint16_t sum = neg;  /* -v = ~v + 1 */
   for (uint8_t i = 0; i < I96_BYTES; i++) {
-    sum = (uint16_t)(sum + (uint8_t)(b[i] ^ flip));
-    m[i] = (uint8_t)sum;
+    sum = (uint16_t)(sum + (uint8_t)(*b++ ^ flip));
+    *m++ = (uint8_t)sum;
     sum >>= 8;
   }
   return neg;
