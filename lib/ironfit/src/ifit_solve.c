@@ -103,15 +103,16 @@ IFIT_NOINLINE static uint8_t ridge(ifit_reduced *r, uint8_t attempt) {
   for (uint8_t pass = 0; pass < 2; pass++) {  /* the trace, then delta onto the diagonal */
     float *row = ri;
     for (uint8_t i = r->q; i < r->n; i++) {
+      float *d = row + i;  /* the diagonal entry (i, i) */
       if (pass) {
-        row[i] += r->delta;
+        *d += r->delta;
       } else {
-        t += row[i];
+        t += *d;
         if (!attempt) {
           t -= ifit_dot(row, row, r->q);
         }
       }
-      row += i + 1;
+      row = d + 1;
     }
     r->delta = attempt ? ldexpf(t, -20) : ldexpf(t / (float)r->p, -22);
   }
