@@ -169,14 +169,13 @@ uint8_t ifit_jacobi(float *a, float *v, uint8_t n, float tol2) {
     if (ifit_sym_norm2(a, n, 1) <= target) {
       return 1;
     }
-    const float *row = a;
-    for (uint8_t q = 0; q < n; q++) {
-      for (uint8_t p = 0; p < q; p++) {
-        if (row[p] * row[p] > skip2) {
+    const float *aqp = a;  /* walks the packed rows: a(q, p) */
+    for (uint8_t q = 0; q < n; q++, aqp++) {
+      for (uint8_t p = 0; p < q; p++, aqp++) {
+        if (*aqp * *aqp > skip2) {
           jacobi_rotate(a, v, n, p, q);
         }
       }
-      row += q + 1;
     }
   }
   return 0;
