@@ -129,7 +129,7 @@ ifit_status ifit_reduce(const ifit_wmom *w, ifit_model model, ifit_reduced *r) {
   /* Where float32 cannot make M + delta I positive definite with the plain
    * ridge, the floor: the second try starts again from the moments, as the
    * first one's factorisation overwrote S. */
-  for (uint8_t attempt = 0;; attempt++) {
+  for (uint8_t attempt = 0; attempt < 2; attempt++) {
     float *f = r->f;
     for (uint8_t i = 0; i < n; i++) {
       for (uint8_t j = 0; j <= i; j++) {
@@ -137,15 +137,13 @@ ifit_status ifit_reduce(const ifit_wmom *w, ifit_model model, ifit_reduced *r) {
       }
     }
     if (!ifit_chol_cols(r->f, n, 0, q)) {  /* L22 and Y^T */
-      return IFIT_E_NUMERIC;
+      break;
     }
     if (ridge(r, attempt) && ifit_chol_cols(r->f, n, q, n)) {
       return IFIT_OK;
     }
-    if (attempt) {
-      return IFIT_E_NUMERIC;
-    }
   }
+  return IFIT_E_NUMERIC;
 }
 
 /* x <- C x in place (p floats), C one row of C_TABLE: within the leading
