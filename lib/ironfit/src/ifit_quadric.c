@@ -16,21 +16,24 @@
 
 /* Sign rule: the first `count` floats of v into out (v itself allowed),
  * negated if trace(Q) < 0. Q is v's first six, packed (a; h b; g f c):
- * for dim 2 its first three. */
-static void signed_copy(const float *v, uint8_t dim, float *out, uint8_t count) {
+ * for dim 2 its first three. Returns the trace after the sign rule (the
+ * sum of the negated terms is exactly the negated sum). */
+static float signed_copy(const float *v, uint8_t dim, float *out, uint8_t count) {
   /* negation flips the sign bit, the top bit of a float's last byte
    * (little-endian, like ifit_i96): decided once, applied bytewise */
-  const uint8_t sign = (uint8_t)(ifit_positive(-(v[0] + v[2] + (dim == 3 ? v[5] : 0.0f))) << 7);
+  const float trace = v[0] + v[2] + (dim == 3 ? v[5] : 0.0f);
+  const uint8_t sign = (uint8_t)(ifit_positive(-trace) << 7);
   const uint8_t *s = (const uint8_t *)v;
   uint8_t *d = (uint8_t *)out;
   for (uint8_t i = 0; i < (uint8_t)(4u * count); i++) {
     d[i] = (uint8_t)(s[i] ^ ((i & 3u) == 3u ? sign : 0u));
   }
+  return sign ? -trace : trace;
 }
 
 ifit_status ifit_quadric_eig(const float vin[IFIT_NV], uint8_t dim, ifit_quadric *q) {
   IFIT_SAVES("r12");
-  signed_copy(vin, dim, q->v, IFIT_NV);
+  (void)signed_copy(vin, dim, q->v, IFIT_NV);
   q->dim = dim;
   /* in place: the packed Q in v is not needed after its eigenvalues */
   if (!ifit_jacobi(q->v, q->u, dim, IFIT_JACOBI_FULL)) {
@@ -52,8 +55,7 @@ uint8_t ifit_quadric_outside_k4(const float v[IFIT_NV]) {
    * I^2 <= 2 ||Q||_F^2. Invariants only: no eigen-decomposition is spent
    * on a candidate that is then discarded. */
   float q[IFIT_PK_SIZE(3)];
-  signed_copy(v, 3, q, IFIT_PK_SIZE(3));
-  const float trace = q[0] + q[2] + q[5];
+  const float trace = signed_copy(v, 3, q, IFIT_PK_SIZE(3));
   if (trace * trace > 2.0f * ifit_sym_norm2(q, 3, 0)) {
     return 0;
   }
