@@ -119,7 +119,8 @@ IFIT_NOINLINE static uint8_t ridge(ifit_reduced *r, uint8_t attempt) {
   return ifit_positive(r->delta);
 }
 
-ifit_status ifit_reduce(const ifit_wmom *w, ifit_model model, ifit_reduced *r) {
+/* Out of line: see solve_quadric in ifit_fit.c (flash). */
+IFIT_NOINLINE ifit_status ifit_reduce(const ifit_wmom *w, ifit_model model, ifit_reduced *r) {
   const uint8_t *cols = MODEL_COLS[model - 1];
   r->col = cols + 2;
   const uint8_t q = ifit_flash_u8(&cols[0]), p = ifit_flash_u8(&cols[1]), n = (uint8_t)(q + p);
