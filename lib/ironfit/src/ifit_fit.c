@@ -58,9 +58,9 @@ static ifit_status shape(const ifit_centred *cd, uint8_t dim) {
   }
   /* cov = mean(x_i x_j) - mean(x_i) mean(x_j); |mean - c| <= 1/2 */
   float l[IFIT_PK_SIZE(3)];
-  for (uint8_t i = 0; i < IFIT_PK_SIZE(3); i++) {
-    const uint8_t *s = COV_SUMS[i];
-    l[i] = mu[ifit_flash_u8(&s[0])] - mu[ifit_flash_u8(&s[1])] * mu[ifit_flash_u8(&s[2])];
+  const uint8_t *s = COV_SUMS[0];
+  for (float *li = l; li < l + IFIT_PK_SIZE(3); li++, s += 3) {
+    *li = mu[ifit_flash_u8(&s[0])] - mu[ifit_flash_u8(&s[1])] * mu[ifit_flash_u8(&s[2])];
   }
   if (!ifit_jacobi(l, NULL, dim, IFIT_JACOBI_FULL)) {
     return IFIT_E_NUMERIC;
@@ -70,13 +70,15 @@ static ifit_status shape(const ifit_centred *cd, uint8_t dim) {
    * the sort, the ones below flat are the smallest, so dim - 1 of them is
    * a line (and all of them when none is positive). */
   float top = 0.0f;
-  for (uint8_t i = 0, d = 0; i < dim; i++, d = (uint8_t)(d + i + 1)) {  /* d = IFIT_PK(i, i) */
-    top = fmaxf(top, l[d]);
+  const float *d = l;  /* walks the diagonal: IFIT_PK(i, i) */
+  for (uint8_t i = 0; i < dim; i++, d += i + 1) {
+    top = fmaxf(top, *d);
   }
   const float flat = IFIT_FLAT_RATIO * top;
   uint8_t low = 0;
-  for (uint8_t i = 0, d = 0; i < dim; i++, d = (uint8_t)(d + i + 1)) {
-    low = (uint8_t)(low + (l[d] <= flat));
+  d = l;
+  for (uint8_t i = 0; i < dim; i++, d += i + 1) {
+    low = (uint8_t)(low + (*d <= flat));
   }
   if (low >= dim - 1) {
     return IFIT_E_COLLINEAR;
@@ -96,8 +98,12 @@ static int8_t scale_exponent(float sigma2) {
  * docs/MODELS.md and eigen-decomposed: for axis and full the Frobenius
  * answer stands only for an ellipsoid outside the k = 4 set; otherwise the
  * Li-Griffiths (or, for planar, Fitzgibbon) answer is solved and stands. */
-static ifit_status solve_quadric(const ifit_reduced *r, ifit_model model, ifit_branch_work *work,
-                                 float *v1_norm2, ifit_result *out) {
+/* Out of line, as are the stages it calls: inlined into solve_model,
+ * their spill slots land past byte 63 of its 400-byte frame, where every
+ * access costs the AVR 8 bytes of address arithmetic. */
+IFIT_NOINLINE static ifit_status solve_quadric(const ifit_reduced *r, ifit_model model,
+                                               ifit_branch_work *work, float *v1_norm2,
+                                               ifit_result *out) {
   uint8_t branch = model == IFIT_MODEL_AXIS || model == IFIT_MODEL_FULL ? IFIT_BRANCH_FROBENIUS
                                                                          : IFIT_BRANCH_LG;
   for (;;) {

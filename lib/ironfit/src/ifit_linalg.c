@@ -15,6 +15,9 @@
 
 #include "ifit_pgm.h"
 
+/* The helpers below are IFIT_NOINLINE: with -flto avr-gcc would copy each
+ * into every caller, which costs more flash than the calls (measured). */
+
 uint8_t ifit_finite(const float *x, uint8_t n) {
   while (n--) {
     if (!isfinite(*x++)) {
@@ -24,16 +27,15 @@ uint8_t ifit_finite(const float *x, uint8_t n) {
   return 1;
 }
 
-uint8_t ifit_positive(float x) {
+IFIT_NOINLINE uint8_t ifit_positive(float x) {
   return x > 0.0f;
 }
 
-uint8_t ifit_pk(uint8_t i, uint8_t j) {
+IFIT_NOINLINE uint8_t ifit_pk(uint8_t i, uint8_t j) {
   return i >= j ? IFIT_PK(i, j) : IFIT_PK(j, i);
 }
 
 float ifit_dot(const float *a, const float *b, uint8_t n) {
-  IFIT_SAVES("r16");
   float s = 0.0f;
   while (n--) {
     s += *a++ * *b++;
@@ -41,7 +43,7 @@ float ifit_dot(const float *a, const float *b, uint8_t n) {
   return s;
 }
 
-void ifit_axpy(float *y, const float *x, float a, uint8_t n) {
+IFIT_NOINLINE void ifit_axpy(float *y, const float *x, float a, uint8_t n) {
   IFIT_SAVES("r12", "r13", "r17");
   while (n--) {
     *y++ += a * *x++;
@@ -138,19 +140,19 @@ IFIT_NOINLINE static void jacobi_rotate(float *a, float *v, uint8_t n, uint8_t p
   *app -= t;
   *aqq += t;
   *aqp = 0.0f;
-  uint8_t vr = 0;  /* row r of v */
   for (uint8_t r = 0; r < n; r++) {
     if (r != p && r != q) {
       rotate(elem(a, r, p), elem(a, r, q), cs);
     }
     if (v != NULL) {
-      rotate(v + vr + p, v + vr + q, cs);
+      rotate(v + p, v + q, cs);
+      v += n;  /* row r + 1 of v */
     }
-    vr = (uint8_t)(vr + n);
   }
 }
 
 uint8_t ifit_jacobi(float *a, float *v, uint8_t n, float tol2) {
+  IFIT_SAVES("r8");  /* closes the gap r8 in r4..r17 (see ifit_pgm.h) */
   /* Rotations keep the Frobenius norm, so the target is fixed; an entry
    * whose square is below target / 32 is skipped, which ends the sweeps
    * once all are (n <= 6: at most 30 of them, so their squares then sum to
@@ -167,14 +169,13 @@ uint8_t ifit_jacobi(float *a, float *v, uint8_t n, float tol2) {
     if (ifit_sym_norm2(a, n, 1) <= target) {
       return 1;
     }
-    const float *row = a;
-    for (uint8_t q = 0; q < n; q++) {
-      for (uint8_t p = 0; p < q; p++) {
-        if (row[p] * row[p] > skip2) {
+    const float *aqp = a;  /* walks the packed rows: a(q, p) */
+    for (uint8_t q = 0; q < n; q++, aqp++) {
+      for (uint8_t p = 0; p < q; p++, aqp++) {
+        if (*aqp * *aqp > skip2) {
           jacobi_rotate(a, v, n, p, q);
         }
       }
-      row += q + 1;
     }
   }
   return 0;
@@ -209,8 +210,8 @@ uint8_t ifit_top_eigvec(float *k, uint8_t n, float mu_bound, float *w) {
       return 0;
     }
     const float inv = 1.0f / len;
-    for (uint8_t i = 0; i < n; i++) {
-      w[i] *= inv;
+    for (float *wi = w; wi < w + n; wi++) {
+      *wi *= inv;
     }
     if (fabsf(len - growth) <= IFIT_INVERSE_SETTLED * len) {
       break;

@@ -193,10 +193,14 @@ int16_t ifit_mom_rounded_mean(int32_t s, uint16_t n) {
   return (int16_t)(s < 0 ? -q : q);
 }
 
-void ifit_mom_centred_sums(const ifit_moments *m, const int16_t c[3],
-                           ifit_i96 s[IFIT_MOM_COUNT]) {
+/* Out of line: inlined into ifit_mom_centre, its spill slots would sit
+ * above the 420 bytes of sums, past the AVR's 63-byte reach of Y + d (8
+ * bytes of address arithmetic per access). */
+IFIT_NOINLINE void ifit_mom_centred_sums(const ifit_moments *m, const int16_t c[3],
+                                         ifit_i96 s[IFIT_MOM_COUNT]) {
+  ifit_i96 *si = s;
   for (uint8_t i = 0; i < IFIT_MOM_COUNT; i++) {
-    get_sum(m, i, &s[i]);
+    get_sum(m, i, si++);
   }
   /* Translate by t = -c along each axis with the Taylor shift: round r
    * (1..4) adds t S[.., a - 1, ..] to every S[.., a, ..] with a >= r, higher
@@ -221,6 +225,7 @@ void ifit_mom_centred_sums(const ifit_moments *m, const int16_t c[3],
 /* The 420 bytes of exact sums live only in this frame, which is gone
  * before the float solve needs its own stack. */
 void ifit_mom_centre(const ifit_moments *m, ifit_centred *out) {
+  IFIT_SAVES("r8", "r9");  /* closes the gap in r2..r17 (see ifit_pgm.h) */
   ifit_i96 s[IFIT_MOM_COUNT];
   out->n = m->n;
   for (uint8_t i = 0; i < 3; i++) {
@@ -228,7 +233,8 @@ void ifit_mom_centre(const ifit_moments *m, ifit_centred *out) {
   }
   ifit_mom_centred_sums(m, out->c, s);
   const float n = (float)m->n;
-  for (uint8_t i = 0; i < IFIT_MOM_COUNT; i++) {
-    out->mu[i] = ifit_i96_to_float(&s[i]) / n;
+  const ifit_i96 *si = s;
+  for (float *mu = out->mu; mu < out->mu + IFIT_MOM_COUNT; mu++) {
+    *mu = ifit_i96_to_float(si++) / n;
   }
 }

@@ -16,17 +16,24 @@
 
 /* Sign rule: the first `count` floats of v into out (v itself allowed),
  * negated if trace(Q) < 0. Q is v's first six, packed (a; h b; g f c):
- * for dim 2 its first three. */
-static void signed_copy(const float *v, uint8_t dim, float *out, uint8_t count) {
-  const uint8_t neg = ifit_positive(-(v[0] + v[2] + (dim == 3 ? v[5] : 0.0f)));
-  for (uint8_t i = 0; i < count; i++) {
-    out[i] = neg ? -v[i] : v[i];
+ * for dim 2 its first three. Returns the trace after the sign rule (the
+ * sum of the negated terms is exactly the negated sum). */
+static float signed_copy(const float *v, uint8_t dim, float *out, uint8_t count) {
+  /* negation flips the sign bit, the top bit of a float's last byte
+   * (little-endian, like ifit_i96): decided once, applied bytewise */
+  const float trace = v[0] + v[2] + (dim == 3 ? v[5] : 0.0f);
+  const uint8_t sign = (uint8_t)(ifit_positive(-trace) << 7);
+  const uint8_t *s = (const uint8_t *)v;
+  uint8_t *d = (uint8_t *)out;
+  for (uint8_t i = 0; i < (uint8_t)(4u * count); i++) {
+    d[i] = (uint8_t)(s[i] ^ ((i & 3u) == 3u ? sign : 0u));
   }
+  return sign ? -trace : trace;
 }
 
 ifit_status ifit_quadric_eig(const float vin[IFIT_NV], uint8_t dim, ifit_quadric *q) {
   IFIT_SAVES("r12");
-  signed_copy(vin, dim, q->v, IFIT_NV);
+  (void)signed_copy(vin, dim, q->v, IFIT_NV);
   q->dim = dim;
   /* in place: the packed Q in v is not needed after its eigenvalues */
   if (!ifit_jacobi(q->v, q->u, dim, IFIT_JACOBI_FULL)) {
@@ -48,8 +55,7 @@ uint8_t ifit_quadric_outside_k4(const float v[IFIT_NV]) {
    * I^2 <= 2 ||Q||_F^2. Invariants only: no eigen-decomposition is spent
    * on a candidate that is then discarded. */
   float q[IFIT_PK_SIZE(3)];
-  signed_copy(v, 3, q, IFIT_PK_SIZE(3));
-  const float trace = q[0] + q[2] + q[5];
+  const float trace = signed_copy(v, 3, q, IFIT_PK_SIZE(3));
   if (trace * trace > 2.0f * ifit_sym_norm2(q, 3, 0)) {
     return 0;
   }
@@ -73,19 +79,21 @@ IFIT_NOINLINE static float cube_root(float x) {
 /* 1 if every eigenvalue is positive and sqrt(e_max / e_min) <= 20. */
 IFIT_NOINLINE static uint8_t plausible(const float *e, uint8_t n) {
   float hi = 0.0f;
-  for (uint8_t k = 0; k < n; k++) {
-    hi = fmaxf(hi, e[k]);
+  const float *end = e + n, *ek;
+  for (ek = e; ek < end; ek++) {
+    hi = fmaxf(hi, *ek);
   }
-  for (uint8_t k = 0; k < n; k++) {  /* the smallest decides */
-    if (!(ifit_positive(e[k]) && hi <= IFIT_MAX_AXIS_RATIO2 * e[k])) {
+  for (ek = e; ek < end; ek++) {  /* the smallest decides */
+    if (!(ifit_positive(*ek) && hi <= IFIT_MAX_AXIS_RATIO2 * *ek)) {
       return 0;
     }
   }
   return 1;
 }
 
-ifit_status ifit_quadric_calibrate(const ifit_quadric *q, const int16_t c[3], int8_t k,
-                                   ifit_result *out, float *s_out) {
+/* Out of line: see solve_quadric in ifit_fit.c (flash). */
+IFIT_NOINLINE ifit_status ifit_quadric_calibrate(const ifit_quadric *q, const int16_t c[3],
+                                                 int8_t k, ifit_result *out, float *s_out) {
   const uint8_t n = q->dim;
   const float *e = q->e;
   const float *u = q->u;  /* row i: component i of every eigenvector */
@@ -96,8 +104,9 @@ ifit_status ifit_quadric_calibrate(const ifit_quadric *q, const int16_t c[3], in
    * s = u_lin^T Q^-1 u_lin - d = t . z - d */
   float t[3], z[3];  /* n of each used */
   memset(t, 0, sizeof t);
-  for (uint8_t i = 0; i < n; i++) {
-    ifit_axpy(t, u + i * n, q->v[6 + i], n);
+  const float *ui = u;
+  for (uint8_t i = 0; i < n; i++, ui += n) {
+    ifit_axpy(t, ui, q->v[6 + i], n);
   }
   for (uint8_t j = 0; j < n; j++) {
     z[j] = t[j] / e[j];
@@ -114,7 +123,7 @@ ifit_status ifit_quadric_calibrate(const ifit_quadric *q, const int16_t c[3], in
     t[j] = ldexpf(sqrtf(e[j] / s), -k);
     inv_volume *= t[j];
   }
-  const float *ui = u;
+  ui = u;
   for (uint8_t i = 0; i < n; i++, ui += n) {
     out->b[i] = (float)c[i] - ldexpf(ifit_dot(ui, z, n), k);
     float y[3];  /* row i of U diag(t) */

@@ -255,6 +255,7 @@ static const float limits[4][2] IFIT_FLASH = {
 
 /* lo <= x <= hi for limit pair k (-0 counts as 0); false for NaN. */
 static IFIT_NOINLINE uint8_t in_range(float x, uint8_t k) {
+  IFIT_SAVES("r16", "r17");  /* closes the gap above r12..r15 (see ifit_pgm.h) */
   return x >= flash_f32(&limits[k][0]) && x <= flash_f32(&limits[k][1]);
 }
 
@@ -287,7 +288,9 @@ ifit_rec_status ifit_rec_validate(const ifit_record *r) {
   s++;  /* offset */
   for (k = 0; k < 3; k++) {
     if (!in_range(r->b[k], LIM_OFFSET)) return s;
-    diag = fmaxf(diag, fabsf(a[4 * k]));  /* largest |a_kk|: the matrix's scale */
+  }
+  for (const float *d = a; d < a + 9; d += 4) {
+    diag = fmaxf(diag, fabsf(*d));  /* largest |a_kk|: the matrix's scale */
   }
   s++;  /* asymmetric */
   tol = diag * IFIT_REC_SYM_TOL;

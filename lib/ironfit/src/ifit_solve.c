@@ -103,22 +103,24 @@ IFIT_NOINLINE static uint8_t ridge(ifit_reduced *r, uint8_t attempt) {
   for (uint8_t pass = 0; pass < 2; pass++) {  /* the trace, then delta onto the diagonal */
     float *row = ri;
     for (uint8_t i = r->q; i < r->n; i++) {
+      float *d = row + i;  /* the diagonal entry (i, i) */
       if (pass) {
-        row[i] += r->delta;
+        *d += r->delta;
       } else {
-        t += row[i];
+        t += *d;
         if (!attempt) {
           t -= ifit_dot(row, row, r->q);
         }
       }
-      row += i + 1;
+      row = d + 1;
     }
     r->delta = attempt ? ldexpf(t, -20) : ldexpf(t / (float)r->p, -22);
   }
   return ifit_positive(r->delta);
 }
 
-ifit_status ifit_reduce(const ifit_wmom *w, ifit_model model, ifit_reduced *r) {
+/* Out of line: see solve_quadric in ifit_fit.c (flash). */
+IFIT_NOINLINE ifit_status ifit_reduce(const ifit_wmom *w, ifit_model model, ifit_reduced *r) {
   const uint8_t *cols = MODEL_COLS[model - 1];
   r->col = cols + 2;
   const uint8_t q = ifit_flash_u8(&cols[0]), p = ifit_flash_u8(&cols[1]), n = (uint8_t)(q + p);
@@ -128,7 +130,7 @@ ifit_status ifit_reduce(const ifit_wmom *w, ifit_model model, ifit_reduced *r) {
   /* Where float32 cannot make M + delta I positive definite with the plain
    * ridge, the floor: the second try starts again from the moments, as the
    * first one's factorisation overwrote S. */
-  for (uint8_t attempt = 0;; attempt++) {
+  for (uint8_t attempt = 0; attempt < 2; attempt++) {
     float *f = r->f;
     for (uint8_t i = 0; i < n; i++) {
       for (uint8_t j = 0; j <= i; j++) {
@@ -136,15 +138,13 @@ ifit_status ifit_reduce(const ifit_wmom *w, ifit_model model, ifit_reduced *r) {
       }
     }
     if (!ifit_chol_cols(r->f, n, 0, q)) {  /* L22 and Y^T */
-      return IFIT_E_NUMERIC;
+      break;
     }
     if (ridge(r, attempt) && ifit_chol_cols(r->f, n, q, n)) {
       return IFIT_OK;
     }
-    if (attempt) {
-      return IFIT_E_NUMERIC;
-    }
   }
+  return IFIT_E_NUMERIC;
 }
 
 /* x <- C x in place (p floats), C one row of C_TABLE: within the leading
@@ -157,12 +157,13 @@ IFIT_NOINLINE static void apply_c(const int8_t *c, float *x, uint8_t p) {
     sum += x[m];
   }
   sum *= (float)ifit_flash_i8(&c[C_OFF]);
-  for (uint8_t m = 0; m < p; m++) {
-    float y = (float)ifit_flash_i8(&c[C_DIAG + m]) * x[m];
+  const int8_t *d = c + C_DIAG;
+  for (uint8_t m = 0; m < p; m++, x++) {
+    float y = (float)ifit_flash_i8(d++) * *x;
     if (m < blk) {
       y += sum;
     }
-    x[m] = y;
+    *x = y;
   }
 }
 
@@ -174,6 +175,7 @@ static void build_k(const ifit_reduced *r, const int8_t *c, float *k) {
   IFIT_SAVES("r17");
   const uint8_t p = r->p;
   float *x = k + IFIT_PK(p - 1, 0);
+  float *row = k;  /* the packed rows, one after the other */
   for (uint8_t i = 0; i < p; i++) {
     for (uint8_t j = 0; j < p; j++) {
       x[j] = i == j ? 1.0f : 0.0f;
@@ -181,15 +183,16 @@ static void build_k(const ifit_reduced *r, const int8_t *c, float *k) {
     ifit_tri_solve_t(r->f, r->n, x, r->q);
     apply_c(c, x, p);
     ifit_tri_solve(r->f, r->n, x, r->q);
-    float *row = k + IFIT_PK(i, 0);
     for (uint8_t j = 0; j <= i; j++) {
-      row[j] = x[j];  /* for the last row, in place */
+      *row++ = x[j];  /* for the last row, in place */
     }
   }
 }
 
-ifit_status ifit_solve_branch(const ifit_reduced *r, ifit_model model, uint8_t branch,
-                              ifit_branch_work *work, float *v1_norm2) {
+/* Out of line: see solve_quadric in ifit_fit.c (flash). */
+IFIT_NOINLINE ifit_status ifit_solve_branch(const ifit_reduced *r, ifit_model model,
+                                            uint8_t branch, ifit_branch_work *work,
+                                            float *v1_norm2) {
   const uint8_t p = r->p, q = r->q, n = r->n;
   float *k = work->solve.k, *w = work->solve.w;
   const int8_t *c = C_TABLE[branch == IFIT_BRANCH_FROBENIUS ? model + 2 : model - 1];
@@ -227,12 +230,13 @@ ifit_status ifit_solve_branch(const ifit_reduced *r, ifit_model model, uint8_t b
   *v1_norm2 = ifit_dot(x + q, x + q, p);
   float *v = work->quad.v;  /* K's first floats: spent */
   memset(v, 0, IFIT_NV * sizeof *v);
-  for (uint8_t j = 0; j < n; j++) {
-    const uint8_t col = ifit_flash_u8(&r->col[j]);
+  const uint8_t *cols = r->col;
+  for (const float *xj = x; xj < x + n; xj++) {
+    const uint8_t col = ifit_flash_u8(cols++);
     if (col == R2) {
-      v[0] = v[2] = v[5] = x[j];  /* a = b = c */
+      v[0] = v[2] = v[5] = *xj;  /* a = b = c */
     } else {
-      v[ifit_flash_u8(&V_POS[col])] = x[j];
+      v[ifit_flash_u8(&V_POS[col])] = *xj;
     }
   }
   return IFIT_OK;
