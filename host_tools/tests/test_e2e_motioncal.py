@@ -16,6 +16,7 @@ import pytest
 from test_e2e_support import cal_get, each_board, event, sim_board, synthetic
 
 from ironfit import motioncal, reference
+from ironfit.commands.info import active_cal
 from ironfit.device import Board
 
 FS = 2  # gauss: the board's default full scale
@@ -33,15 +34,6 @@ def expected_rows(values: np.ndarray, scale: float) -> set[tuple[int, ...]]:
 
 def peer_of(board: Board) -> motioncal.MotionCalPeer:
     return motioncal.MotionCalPeer(board.port)  # type: ignore[arg-type]
-
-
-def in_use(board: Board) -> tuple[np.ndarray, np.ndarray, dict[str, str]]:
-    """A_inv, b and the fields of the calibration in use (`cal get`)."""
-    reply = board.check_command("cal get")
-    a_inv = np.array(reply.line("A_inv").floats(9)).reshape(3, 3)
-    b = np.array(reply.line("b").floats(3))
-    active = next(d for d in reply.data if d.words[:2] == ("cal", "active"))
-    return a_inv, b, active.fields
 
 
 @each_board
@@ -72,13 +64,14 @@ def test_motioncal_streams_raw_lines_receives_stores_and_echoes_a_calibration(bo
 
         # the board uses and stores it, in its own convention
         sb.board.check_command("stop")
-        a_inv, b, fields = in_use(sb.board)
+        held = active_cal(sb.board)
+        a_inv, b, fields = held.a_inv, held.b, held.fields
         want_a, want_b, want_field = motioncal.from_motioncal(cal.as_float32(), fs=FS)
-        assert fields["source"] == "motioncal" and fields["saved"] == "yes"
-        assert fields["model"] == "full" and fields["fs"] == str(FS)
+        assert fields.source == "motioncal" and fields.saved
+        assert fields.model == "full" and fields.fs == FS
         np.testing.assert_allclose(a_inv, want_a, rtol=0, atol=2e-6 * np.abs(want_a).max())
         np.testing.assert_allclose(b, want_b, rtol=0, atol=1e-5 * want_field)
-        assert float(fields["field"]) == pytest.approx(want_field, rel=1e-6)
+        assert fields.field == pytest.approx(want_field, rel=1e-6)
         # calibrated with it, the recording lies on the unit sphere (the fit's quality)
         h = (rec.mag - b) @ a_inv.T
         assert np.abs(np.linalg.norm(h, axis=1) - 1).max() < 0.05
@@ -135,5 +128,5 @@ def test_broken_packets_and_bad_calibrations_change_nothing(board, tmp_path):
         peer.send(good)
         assert peer.wait_echo(good, timeout=20).matches(good)
         sb.board.check_command("stop")
-        _, _, fields = in_use(sb.board)
-        assert fields["source"] == "motioncal" and fields["saved"] == "yes"
+        fields = active_cal(sb.board).fields
+        assert fields.source == "motioncal" and fields.saved

@@ -114,6 +114,11 @@ struct Board {
   }
 };
 
+// Two records with the same bytes (padding included: both come from memset or copies).
+inline bool same_bytes(const ifit_record &a, const ifit_record &b) {
+  return std::memcmp(&a, &b, sizeof a) == 0;
+}
+
 // ---- reading lines ---------------------------------------------------------
 
 inline std::vector<std::string> words(const std::string &line) {

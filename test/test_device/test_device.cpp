@@ -40,10 +40,6 @@ std::vector<std::string> sense_all(Board &b, const std::vector<Sample> &v, uint3
   return b.take();
 }
 
-bool same_bytes(const ifit_record &a, const ifit_record &b) {
-  return std::memcmp(&a, &b, sizeof a) == 0;
-}
-
 }  // namespace
 
 // ---- boot ------------------------------------------------------------------

@@ -99,8 +99,6 @@ bool float_ok(double echoed, double sent) {
   return std::fabs(echoed - sent) <= 0.0001 + 0.00003 * std::fabs(sent);
 }
 
-bool same_bytes(const ifit_record &a, const ifit_record &b) { return std::memcmp(&a, &b, sizeof a) == 0; }
-
 void start_mode(Board &b, const std::string &cmd = "stream motioncal 50") {
   b.take();
   ASSERT_EQ(last(b.cmd(cmd)), "ok streaming kind=motioncal rate=" + cmd.substr(cmd.rfind(' ') + 1));

@@ -70,6 +70,11 @@ ifit_rec_status save(const ifit_rec_store &st, const ifit_record &r) {
   return ifit_rec_save(&st, &r);
 }
 
+// make_record() saved to ram and loaded into cal, as a sketch gets it: both worked?
+bool stored_cal(Ram &ram, ironfit::Calibration &cal) {
+  return save(ram.store(), make_record()) == IFIT_REC_OK && cal.load(ram.store()) == IFIT_REC_OK;
+}
+
 const int16_t kFlat[3] = {0, 0, 16384};  // +1 g up at +-2 g
 
 TEST(LibApi, EmptyStoreIsNone) {
@@ -113,10 +118,8 @@ TEST(LibApi, LoadsAtAnotherBase) {
 
 TEST(LibApi, ApplyPutsRawOnTheUnitSphere) {
   Ram ram;
-  const ifit_record r = make_record();
-  ASSERT_EQ(save(ram.store(), r), IFIT_REC_OK);
   ironfit::Calibration cal;
-  ASSERT_EQ(cal.load(ram.store()), IFIT_REC_OK);
+  ASSERT_TRUE(stored_cal(ram, cal));
   for (double deg = 0; deg < 360; deg += 15) {
     double want[3];
     field_at(deg, want);
@@ -137,10 +140,8 @@ TEST(LibApi, ApplyPutsRawOnTheUnitSphere) {
 
 TEST(LibApi, ApplyRescalesAnotherFullScale) {
   Ram ram;
-  const ifit_record r = make_record();
-  ASSERT_EQ(save(ram.store(), r), IFIT_REC_OK);
   ironfit::Calibration cal;
-  ASSERT_EQ(cal.load(ram.store()), IFIT_REC_OK);
+  ASSERT_TRUE(stored_cal(ram, cal));
   double want[3];
   field_at(123.0, want);
   for (uint8_t gauss : {2, 4, 8, 12}) {
@@ -160,10 +161,8 @@ TEST(LibApi, ApplyRescalesAnotherFullScale) {
 
 TEST(LibApi, HeadingOfTheCalibratedVector) {
   Ram ram;
-  const ifit_record r = make_record();
-  ASSERT_EQ(save(ram.store(), r), IFIT_REC_OK);
   ironfit::Calibration cal;
-  ASSERT_EQ(cal.load(ram.store()), IFIT_REC_OK);
+  ASSERT_TRUE(stored_cal(ram, cal));
   for (double deg = 0; deg < 360; deg += 7.5) {
     double want[3];
     field_at(deg, want);

@@ -96,7 +96,6 @@ typedef char ifit_dev_check_mc_field[offsetof(ifit_record, field) ==
 static void accept(ifit_device *dev) {
   float f[PK_COUNT];
   memcpy(f, dev->mc_buf + 2, sizeof f);  /* little-endian float32, as the MCU's */
-  /* W row-major from its diagonal (f[10..12]) and upper half xy, xz, yz (f[13..15]) */
   /* A_inv = W / field (W row-major from its diagonal f[10..12] and upper
    * half xy, xz, yz f[13..15]), then b = V / u: 12 floats in a row. */
   static const uint8_t FROM[12] IFIT_FLASH = {10, 13, 14, 13, 11, 15, 14, 15, 12, 6, 7, 8};
