@@ -125,6 +125,9 @@ def test_broken_packets_and_bad_calibrations_change_nothing(board, tmp_path):
         assert cal_get(sb.board) == before
         # and a good packet after all that is taken
         sb.board.check_command("stream motioncal 10")
+        # a new peer, as a MotionCal opened now would be: the protocol client read the
+        # port meanwhile, and the old peer's buffer may hold half a Raw: line
+        peer = peer_of(sb.board)
         peer.send(good)
         assert peer.wait_echo(good, timeout=20).matches(good)
         sb.board.check_command("stop")
