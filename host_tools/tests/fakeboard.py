@@ -120,6 +120,7 @@ class FakeBoard:
         chatter: bool = False,  # p/s/! lines between every line of every reply
         garbage: bool = False,  # noise lines before every reply
         reply_delay_s: float = 0.0,
+        late_reply_s: dict[str, float] | None = None,  # prefix: reply this late, after the effect
         boot_delay_s: float = 0.0,  # input ignored this long after start (a bootloader)
         reset_on: str | None = None,  # a command starting so resets the board, unanswered
         corrupt_sum: int | None = None,  # `cal sums` adds 1 to this sum
@@ -136,6 +137,7 @@ class FakeBoard:
         self.chatter = chatter
         self.garbage = garbage
         self.reply_delay_s = reply_delay_s
+        self.late_reply_s = late_reply_s or {}
         self.boot_delay_s = boot_delay_s
         self.reset_on = reset_on
         self.corrupt_sum = corrupt_sum
@@ -287,6 +289,9 @@ class FakeBoard:
             data, final = self._command(words)
         except _Refused as exc:
             data, final = [], f"err {exc.code} {exc.message}"
+        for prefix, delay_s in self.late_reply_s.items():
+            if line.startswith(prefix):
+                time.sleep(delay_s)
         self._reply(data, final)
         if self._finish_after_reply:  # the event follows the reply, as on the board
             self._finish_after_reply = False

@@ -69,6 +69,16 @@ def test_ctrl_c_stops_the_board(tmp_path):
     assert all(len(x.split(",")) == 9 for x in out.splitlines())  # whole rows only
 
 
+def test_ctrl_c_while_the_board_answers_the_start_stops_it_too(tmp_path):
+    # the board streams but its `ok streaming` comes late: Ctrl-C lands while the CLI waits
+    with FakeBoard(speed=2.0, late_reply_s={"stream": 1.0}) as fake:
+        proc = start_cli("stream", "--port", fake.port, "--rate", "50", cwd=tmp_path)
+        code, _out, err = interrupt(proc, lambda: "stream raw 50" in fake.commands)
+        assert fake.stream is None
+    assert code == 0, err
+    assert fake.commands[-1] == "stop" and "stopped by Ctrl-C" in err
+
+
 def test_a_board_that_stops_sending(cli):
     with FakeBoard(speed=2.0) as fake:
         threading.Timer(1.0, lambda: setattr(fake, "sensor_ok", False)).start()

@@ -117,9 +117,10 @@ class StreamStats:
 
 @contextmanager
 def streaming(board: Board, kind: str, rate_hz: int) -> Iterator[None]:
-    """The board streams while the block runs; `stop` after it, also on Ctrl-C or an error."""
-    board.check_command(f"stream {kind} {rate_hz}")
+    """The board streams while the block runs; `stop` after it, also on Ctrl-C or an error
+    (even one while the board is still answering the start)."""
     try:
+        board.check_command(f"stream {kind} {rate_hz}")
         yield
     except BaseException:
         try:
@@ -185,11 +186,11 @@ def run_stream(
     keep(row) is False (that row left out), or Ctrl-C; the board is stopped after."""
     stats = StreamStats()
     start = time.monotonic()
-    with streaming(board, kind, rate_hz):
-        try:
+    try:
+        with streaming(board, kind, rate_hz):
             _rows(board, console, kind, sink, limit, keep, stats)
-        except KeyboardInterrupt:
-            stats.interrupted = True
+    except KeyboardInterrupt:
+        stats.interrupted = True  # the board was told to stop
     stats.seconds = time.monotonic() - start
     return stats
 
