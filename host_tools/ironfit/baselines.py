@@ -9,11 +9,13 @@ board cannot produce; more than 65,535 is the board's `overflow` failure).
 
 The methods, each as its source does it (citations in docs/ACCURACY.md):
 
-* ironfit-full / ironfit-auto: the C core through ctypes (float32, moment
-  sums), exactly the board's numbers.
-* ironfit-als: adjusted least squares on the same exact sums (ironfit.als,
-  float64 on the host for now): the moments corrected for the noise variance
-  ALS estimates from them, then the `full` solve of docs/MODELS.md.
+* ironfit-full / ironfit-auto: the board's collection and solve through
+  ctypes (ifit_engine, as for the board's own sensor: its outlier gate, the
+  moment sums, the float32 core), exactly the board's numbers.
+* ironfit-als: adjusted least squares on the same exact sums, of the samples
+  the gate took (ironfit.als, float64 on the host for now): the moments
+  corrected for the noise variance ALS estimates from them, then the `full`
+  solve of docs/MODELS.md.
 * ironfit-als+gn: that fit refined by Gauss-Newton on the normalised residual
   from the same corrected sums (ironfit.refine).
 * lg-tutorial: Li & Griffiths k = 4 as the 2018 tutorial's script computes it
@@ -38,7 +40,7 @@ from typing import Union
 import numpy as np
 
 from . import als, core, refine, tutorial
-from .moments import MAX_N_BOARD, moment_sums
+from .moments import MAX_N_BOARD
 from .status import Status
 
 MGAUSS_PER_COUNT = 0.080  # LSM303D at +-2 gauss: what the tutorial multiplied by
@@ -106,25 +108,25 @@ def _sqrtm_spd(q: np.ndarray) -> np.ndarray | None:
 
 
 def ironfit_core(samples: np.ndarray, model: str) -> Outcome:
-    """The board's fit: exact moment sums and the float32 solve of lib/ironfit."""
+    """The board's fit of its sensor's samples: the engine's outlier gate, exact moment
+    sums and the float32 solve of lib/ironfit."""
     m = checked_samples(samples)
-    moments = core.CoreMoments()
-    status = moments.add_samples(m)  # int16 range and integers are checked here
-    if status != Status.OK:
-        return Failure(status.wire_name)
-    raw = moments.fit(model)
+    if len(m) > MAX_N_BOARD:
+        return Failure(Status.OVERFLOW.wire_name)  # the board's sums refuse the rest
+    raw = core.engine_collect(m, model).result  # int16 range and integers are checked here
     if raw.status != Status.OK:
         return Failure(core.status_name(raw.status))
     return _finished(np.array(raw.a_inv, dtype=float).reshape(3, 3), np.array(raw.b, dtype=float))
 
 
 def ironfit_als(samples: np.ndarray, model: str = "full", gn: bool = False) -> Outcome:
-    """ALS from the board's exact sums, the noise variance its own estimate (the bound);
-    `gn`: then Gauss-Newton on the normalised residual from the same corrected sums."""
+    """ALS from the board's exact sums (of the samples its outlier gate took), the noise
+    variance its own estimate (the bound); `gn`: then Gauss-Newton on the normalised
+    residual from the same corrected sums."""
     m = checked_samples(samples)
-    sums = moment_sums(m)  # int16 range and integers are checked here
-    if sums.n > MAX_N_BOARD:
+    if len(m) > MAX_N_BOARD:
         return Failure(Status.OVERFLOW.wire_name)  # the board's sums refuse the rest
+    sums = core.engine_collect(m, model).sums  # int16 range and integers are checked here
     result = refine.refine(sums, model).result if gn else als.fit(sums, model).result
     if not result.ok:
         return Failure(result.status)
@@ -360,8 +362,10 @@ def ml_lm(samples: np.ndarray) -> Outcome:
 
 
 METHODS: tuple[Method, ...] = (
-    Method("ironfit-full", lambda s: ironfit_core(s, "full"), "ours: C core, float32, model full"),
-    Method("ironfit-auto", lambda s: ironfit_core(s, "auto"), "ours: C core, float32, model auto"),
+    Method("ironfit-full", lambda s: ironfit_core(s, "full"),
+           "ours: board's intake (outlier gate), C core, float32, full"),
+    Method("ironfit-auto", lambda s: ironfit_core(s, "auto"),
+           "ours: board's intake (outlier gate), C core, float32, auto"),
     Method("ironfit-als", ironfit_als, "ours: ALS-corrected sums, own noise estimate, full, f64"),
     Method("ironfit-als+gn", lambda s: ironfit_als(s, gn=True),
            "ours: ironfit-als, then Gauss-Newton from the sums, f64"),

@@ -82,6 +82,30 @@ class Cov(ctypes.Structure):
     _fields_ = [("bits", ctypes.c_uint8 * ((COV_BINS + 7) // 8))]
 
 
+class Engine(ctypes.Structure):
+    """ifit_engine (ifit_engine.h): the board's collection, read-only here."""
+
+    _fields_ = [
+        ("state", ctypes.c_uint8),
+        ("model", ctypes.c_uint8),
+        ("source", ctypes.c_uint8),
+        ("result_model", ctypes.c_uint8),
+        ("anchor_model", ctypes.c_uint8),
+        ("target_n", ctypes.c_uint16),
+        ("anchor_c", ctypes.c_int16 * 3),
+        ("anchor_r", ctypes.c_uint16),
+        ("residual", ctypes.c_float),
+        ("gate_run", ctypes.c_uint8),
+        ("cov", Cov),
+        ("mom", Moments),
+    ]
+
+
+# ifit_engine.h: sources, and what ifit_engine_add answers
+ENG_SOURCES = {"sensor": 0, "host": 1}
+ENG_OK, ENG_SKIPPED, ENG_TARGET, ENG_GATED = 0, 4, 5, 6
+ENG_FIT_WORK_BYTES = 160  # IFIT_FIT_WORK_BYTES (ironfit.h)
+
 _FLOAT3 = ctypes.c_float * 3
 _P_FLOAT = ctypes.POINTER(ctypes.c_float)
 _u8, _i16 = ctypes.c_uint8, ctypes.c_int16
@@ -104,6 +128,10 @@ _SIGNATURES = {
     "ifit_cov_count": (_u8, [ctypes.POINTER(Cov)]),
     "ifit_cov_sector_count": (_u8, [ctypes.POINTER(Cov)]),
     "ifit_cov_fraction": (ctypes.c_float, [ctypes.POINTER(Cov), _u8]),
+    "ifit_engine_init": (None, [ctypes.POINTER(Engine)]),
+    "ifit_engine_start": (_u8, [ctypes.POINTER(Engine), _u8, ctypes.c_uint16, _u8]),
+    "ifit_engine_add": (_u8, [ctypes.POINTER(Engine), _i16, _i16, _i16, _u8]),
+    "ifit_engine_stop": (_u8, [ctypes.POINTER(Engine), ctypes.POINTER(Result), ctypes.c_void_p]),
 }
 
 
@@ -259,6 +287,46 @@ class CoreCoverage:
 
     def fraction(self, model: str) -> float:
         return float(library().ifit_cov_fraction(ctypes.byref(self.raw), MODEL_CODES[model]))
+
+
+@dataclass(frozen=True)
+class EngineRun:
+    """One collection through the board's engine: its result and what it took."""
+
+    result: Result  # ifit_engine_stop's, coverage the board's running estimate
+    sums: MomentSums  # the exact sums of the samples taken
+    gated: tuple[int, ...]  # rows the outlier gate kept out (sensor collections only)
+
+    @property
+    def taken(self) -> int:
+        return self.sums.n
+
+
+def engine_collect(samples: np.ndarray, model: str = "auto", source: str = "sensor") -> EngineRun:
+    """Collect int16 samples as the board does (ifit_engine: its outlier gate for a sensor
+    collection, its running coverage), then solve: the firmware's path from sample to fit."""
+    lib = library()
+    engine = Engine()
+    ref = ctypes.byref(engine)
+    lib.ifit_engine_init(ref)
+    if lib.ifit_engine_start(ref, MODEL_CODES[model], 0, ENG_SOURCES[source]) != ENG_OK:
+        raise ValueError(f"the engine refused model {model!r} from {source!r}")
+    add, gated = lib.ifit_engine_add, []
+    for row, (x, y, z) in enumerate(as_int16_samples(samples).tolist()):
+        status = add(ref, x, y, z, 0)
+        if status == ENG_TARGET:
+            break  # the sums are full (65,535 samples): the board stops there too
+        if status == ENG_GATED:
+            gated.append(row)
+    out = Result()
+    work = ctypes.create_string_buffer(ENG_FIT_WORK_BYTES)
+    lib.ifit_engine_stop(ref, ctypes.byref(out), work)
+    value = I96()
+    sums = []
+    for index in range(MOM_COUNT):
+        lib.ifit_mom_get(ctypes.byref(engine.mom), index, ctypes.byref(value))
+        sums.append(value.to_int())
+    return EngineRun(out, MomentSums(int(engine.mom.n), tuple(sums)), tuple(gated))
 
 
 def fit(samples: np.ndarray, model: str = "auto", scale: float = 1.0) -> FitResult:

@@ -311,3 +311,34 @@ def test_outputs_keep_the_previous_results(small_run, tmp_path):
     run_accuracy.write_outputs(tmp_path, small_run, ["second"])
     assert (tmp_path / "previous.json").read_text() == (tmp_path / "results.json").read_text()
     assert "second" in (tmp_path / "RESULTS.md").read_text()
+
+
+# ---- the README's excerpt of the saved run --------------------------------------------------
+
+README_CASES = {  # the README's row labels -> suite case names
+    "whole sphere, 0.5 % noise": "base",
+    "axis ratio 3": "ratio3",
+    "3 % noise": "noise3%",
+    "hemisphere": "hemi",
+    "+-30 deg band": "band",
+    "1 % outlier spikes": "out1%",
+    "1 % spikes, hemisphere": "hemi+out1%",
+}
+README_METHODS = ("ironfit-full", "ironfit-als", "lg-tutorial", "eig10", "minmax", "ml-lm")
+
+
+def test_the_readme_table_is_the_saved_run():
+    """README.md's accuracy rows are medians of bench/accuracy/results.json, as printed."""
+    saved = json.loads((BENCH / "results.json").read_text(encoding="utf-8"))
+    cases = {c["name"]: c["summary"] for c in saved["cases"]}
+    readme = (REPO / "README.md").read_text(encoding="utf-8")
+    rows = {}
+    for line in readme.splitlines():
+        cells = [c.strip() for c in line.strip().strip("|").split("|")]
+        if cells[0] in README_CASES:
+            rows[cells[0]] = cells[2:]
+    assert set(rows) == set(README_CASES)
+    for label, cells in rows.items():
+        summary = cases[README_CASES[label]]
+        want = [report.fmt_deg(summary[m]["median_deg"]) for m in README_METHODS]
+        assert cells == want, label

@@ -35,13 +35,14 @@ def layout_probe(tmp_path: Path) -> dict[str, int]:
         ("ifit_result", core.Result),
         ("ifit_cov", core.Cov),
         ("ifit_i96", core.I96),
+        ("ifit_engine", core.Engine),
     ):
         lines.append(f'printf("{ctype} %zu\\n", sizeof({ctype}));')
         for name, *_ in struct._fields_:
             lines.append(f'printf("{ctype}.{name} %zu\\n", offsetof({ctype}, {name}));')
     src = tmp_path / "probe.c"
     src.write_text(
-        '#include <stddef.h>\n#include <stdio.h>\n#include "ironfit.h"\n'
+        '#include <stddef.h>\n#include <stdio.h>\n#include "ironfit.h"\n#include "ifit_engine.h"\n'
         "int main(void) {\n" + "\n".join(lines) + "\nreturn 0;\n}\n"
     )
     exe = tmp_path / "probe"
@@ -57,6 +58,7 @@ def test_structs_mirror_the_header(tmp_path):
         ("ifit_result", core.Result),
         ("ifit_cov", core.Cov),
         ("ifit_i96", core.I96),
+        ("ifit_engine", core.Engine),
     ):
         assert c_layout[ctype] == ctypes.sizeof(struct), ctype
         for name, *_ in struct._fields_:
@@ -268,3 +270,35 @@ def test_cli_engine_c_overflow(cli, tmp_path):
     assert obj["message"] == Status.OVERFLOW.message
     assert obj["A_inv"] == [[0.0] * 3] * 3
     assert cli("fit", "big.csv", "--json").json()["status"] == "ok"  # the reference has no limit
+
+
+# ---- the board's collection (ifit_engine) -------------------------------------------------
+
+
+def test_engine_collection_gates_spikes_for_the_sensor_only():
+    """The engine as the board runs it: a sensor collection keeps spikes out of its sums
+    (docs/MODELS.md, "Outlier gate"), a host collection takes every sample, and without
+    spikes both are the core's plain fit of all samples."""
+    clean = synth.generate(synth.SynthOptions(n=2000, seed=12, noise=0.005))
+    spiky = synth.generate(synth.SynthOptions(n=2000, seed=12, noise=0.005, outliers=0.01))
+    host = core.engine_collect(spiky.mag, "full", source="host")
+    sensor = core.engine_collect(spiky.mag, "full", source="sensor")
+    assert (host.taken, host.gated) == (2000, ())
+    assert sensor.taken + len(sensor.gated) == 2000
+    spikes = set(np.flatnonzero((spiky.mag != clean.mag).any(axis=1)).tolist())
+    assert len(spikes) == spiky.truth.outlier_samples == 20
+    assert set(sensor.gated) <= spikes  # no clean sample lost
+    assert len(sensor.gated) >= 10  # most spikes (some land inside the band)
+    t = spiky.truth
+    err = {
+        name: metrics.worst_direction_error_deg(
+            np.array(run.result.a_inv).reshape(3, 3), np.array(run.result.b), t.a, t.b
+        )
+        for name, run in (("host", host), ("sensor", sensor))
+    }
+    assert err["sensor"] < 2.0 < err["host"]
+    plain = core.engine_collect(clean.mag, "full")
+    assert plain.gated == () and plain.sums == moments.moment_sums(clean.mag)
+    reference_fit = core.fit(clean.mag, "full")
+    np.testing.assert_array_equal(np.array(plain.result.b), np.float32(reference_fit.b))
+

@@ -134,3 +134,39 @@ def collect_with_raw_stream(board: Board, samples: int) -> np.ndarray:
     board.check_command("stop")
     board.subscribe("s", None)
     return np.array(rows, dtype=np.int64).reshape(-1, 3)
+
+
+@each_board
+def test_the_board_keeps_outlier_spikes_out_of_its_calibration(board, cli, tmp_path):
+    # 1 % of the samples carry a spike of 1..3 x the field (docs/MODELS.md, "Outlier gate")
+    made = cli(
+        *("synth", "spiky.csv", "-n", "3000", "--seed", "25", "--outliers", "0.01"),
+        "--json",
+    )
+    assert made.code == 0, made.err
+    truth = made.json()
+    a_true, b_true = np.array(truth["A"]), np.array(truth["b"])
+    sim = IronfitSim(
+        *("--firmware", str(need(board)), "--data", "spiky.csv", "--loop"), cwd=tmp_path
+    )
+    try:
+        run = cli(
+            *("calibrate", "--port", sim.port, "--samples", "1500"),
+            *("--model", "full", "--yes", "--output", "cal.json"),
+        )
+        assert run.code == 0, run.err
+    finally:
+        assert sim.stop() == 0, sim.err
+    result = fit_json(tmp_path / "cal.json")
+    assert result["status"] == "ok" and result["n"] == 1500
+    on_board = metrics.worst_direction_error_deg(
+        np.array(result["A_inv"]), np.array(result["b"]), a_true, b_true
+    )
+    # the same recording fitted on the host with every sample, spikes included
+    host = cli("fit", "spiky.csv", "--model", "full", "--json")
+    assert host.code == 0, host.err
+    every_sample = metrics.worst_direction_error_deg(
+        np.array(host.json()["A_inv"]), np.array(host.json()["b"]), a_true, b_true
+    )
+    assert on_board < 1.0
+    assert every_sample > 4 * on_board

@@ -3,7 +3,9 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <algorithm>
 #include <cstring>
+#include <random>
 #include <string>
 
 #include "../test_device/board_harness.h"
@@ -319,4 +321,148 @@ TEST(EngineCoverage, PlanarCollectionCountsSectors) {
   ASSERT_EQ(r.status, IFIT_OK);
   EXPECT_EQ(r.model, IFIT_MODEL_PLANAR);
   EXPECT_EQ(r.coverage, 1.0f);
+}
+
+// ---- the outlier gate (sensor collections) ------------------------------------------
+
+namespace {
+
+// Samples of `truth` with every 100th one a spike: the field plus 1..3 times it in a
+// random direction (the accuracy suite's outliers); spike[i] says which.
+std::vector<Sample> with_spikes(const board::Truth &truth, int n, unsigned seed,
+                                std::vector<bool> *spike) {
+  auto v = make_samples(truth, n, 1.0, seed);
+  std::mt19937 rng(seed + 1000);
+  std::uniform_real_distribution<double> size(1.0, 3.0);
+  std::normal_distribution<double> g(0.0, 1.0);
+  spike->assign(v.size(), false);
+  for (size_t i = 50; i < v.size(); i += 100) {
+    double d[3] = {g(rng), g(rng), g(rng)};
+    const double k = size(rng) * truth.field / std::sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
+    v[i] = {static_cast<int16_t>(v[i].x + std::lround(k * d[0])),
+            static_cast<int16_t>(v[i].y + std::lround(k * d[1])),
+            static_cast<int16_t>(v[i].z + std::lround(k * d[2]))};
+    (*spike)[i] = true;
+  }
+  return v;
+}
+
+// Worst error over the truth's directions of A_inv (m - b), degrees.
+double worst_deg(const ifit_result &r, const board::Truth &t) {
+  double worst = 0.0;
+  for (int k = 0; k < 200; k++) {
+    const double z = -1.0 + (k + 0.5) / 100.0, p = k * 2.39996, s = std::sqrt(1.0 - z * z);
+    const double h[3] = {s * std::cos(p), s * std::sin(p), z};
+    double got[3] = {0, 0, 0};
+    for (int i = 0; i < 3; i++) {
+      double m = t.b[i] - r.b[i];
+      for (int j = 0; j < 3; j++) m += t.a[i][j] * h[j];
+      for (int j = 0; j < 3; j++) got[j] += r.a_inv[j * 3 + i] * m;
+    }
+    const double dot = got[0] * h[0] + got[1] * h[1] + got[2] * h[2];
+    const double n = std::sqrt(got[0] * got[0] + got[1] * got[1] + got[2] * got[2]);
+    worst = std::max(worst, std::acos(std::min(1.0, dot / n)) * 180.0 / 3.14159265358979);
+  }
+  return worst;
+}
+
+}  // namespace
+
+TEST(EngineGate, SpikesStayOutOfASensorCollectionsSums) {
+  const auto truth = make_truth(2200.0, 1.5, kCentre);
+  std::vector<bool> spike;
+  const auto v = with_spikes(truth, 3000, 21, &spike);
+  ifit_result res[2];
+  for (uint8_t source : {IFIT_ENG_SRC_SENSOR, IFIT_ENG_SRC_HOST}) {
+    ifit_engine e;
+    ifit_engine_init(&e);
+    ASSERT_EQ(ifit_engine_start(&e, IFIT_MODEL_FULL, 0, source), IFIT_ENG_OK);
+    int gated = 0, spikes_gated = 0;
+    for (size_t i = 0; i < v.size(); i++) {
+      const ifit_eng_status st = ifit_engine_add(&e, v[i].x, v[i].y, v[i].z, 0);
+      ASSERT_TRUE(st == IFIT_ENG_OK || st == IFIT_ENG_GATED) << i;
+      gated += st == IFIT_ENG_GATED;
+      spikes_gated += st == IFIT_ENG_GATED && spike[i];
+    }
+    EXPECT_EQ(e.mom.n, v.size() - gated);
+    if (source == IFIT_ENG_SRC_SENSOR) {
+      EXPECT_EQ(gated, spikes_gated);  // no clean sample lost
+      EXPECT_GE(spikes_gated, 15);     // of 30 spikes: those within the band stay
+    } else {
+      EXPECT_EQ(gated, 0);  // a host collection takes every sample (verification)
+    }
+    ASSERT_EQ(ifit_engine_stop(&e, &res[source], work()), IFIT_ENG_OK);
+    ASSERT_EQ(res[source].status, IFIT_OK);
+  }
+  const double gated_deg = worst_deg(res[IFIT_ENG_SRC_SENSOR], truth);
+  const double all_deg = worst_deg(res[IFIT_ENG_SRC_HOST], truth);
+  EXPECT_LT(gated_deg, 1.5);
+  EXPECT_LT(gated_deg * 4.0, all_deg);  // the spikes cost the ungated fit several degrees
+}
+
+TEST(EngineGate, AnElongatedEllipsoidLosesNoSample) {
+  // Axis ratio 3 (3:3:1): the data span 0.4..1.2 anchor radii, inside the band.
+  board::Truth t{};
+  const double axes[3] = {3000.0, 3000.0, 1000.0};
+  for (int i = 0; i < 3; i++) t.a[i][i] = axes[i], t.b[i] = kCentre[i];
+  for (unsigned seed : {31u, 32u}) {
+    ifit_engine e;
+    ifit_engine_init(&e);
+    ASSERT_EQ(ifit_engine_start(&e, IFIT_MODEL_FULL, 0, IFIT_ENG_SRC_SENSOR), IFIT_ENG_OK);
+    feed(&e, make_samples(t, 4000, 3.0, seed));
+    EXPECT_EQ(e.mom.n, 4000);
+  }
+}
+
+TEST(EngineGate, ASlowSweepLosesNoSample) {
+  // The board turned once from +z to -z (a spiral): the first anchor comes from a
+  // short arc near the pole, yet the gate takes the whole sweep.
+  const auto truth = make_truth(2000.0, 1.0, kCentre);
+  ifit_engine e;
+  ifit_engine_init(&e);
+  ASSERT_EQ(ifit_engine_start(&e, IFIT_MODEL_FULL, 0, IFIT_ENG_SRC_SENSOR), IFIT_ENG_OK);
+  const int n = 2000;
+  for (int k = 0; k < n; k++) {
+    const double z = 1.0 - 2.0 * (k + 0.5) / n, p = k * 0.1, s = std::sqrt(1.0 - z * z);
+    const double h[3] = {s * std::cos(p), s * std::sin(p), z};
+    int16_t m[3];
+    for (int i = 0; i < 3; i++) {
+      double x = truth.b[i];
+      for (int j = 0; j < 3; j++) x += truth.a[i][j] * h[j];
+      m[i] = static_cast<int16_t>(std::lround(x));
+    }
+    ASSERT_EQ(ifit_engine_add(&e, m[0], m[1], m[2], 0), IFIT_ENG_OK) << k;
+  }
+}
+
+TEST(EngineGate, ARunOfOutliersOpensTheGateUntilASampleFitsAgain) {
+  // A run of samples far off the anchor is not a spike (a wrong early anchor, or the
+  // field changed): after IFIT_ENG_GATE_RUN of them the rest are taken, and one
+  // sample inside the band closes the gate again.
+  const auto truth = make_truth(2000.0, 0.0, kCentre);
+  ifit_engine e;
+  ifit_engine_init(&e);
+  ASSERT_EQ(ifit_engine_start(&e, IFIT_MODEL_SPHERE, 0, IFIT_ENG_SRC_SENSOR), IFIT_ENG_OK);
+  feed(&e, make_samples(truth, 64, 1.0, 41));
+  ASSERT_NE(e.anchor_r, 0);
+  const int16_t far[3] = {static_cast<int16_t>(kCentre[0] + 5000), 0, 0};  // 2.5 radii out
+  for (uint32_t i = 0; i < IFIT_ENG_GATE_RUN; i++) {
+    EXPECT_EQ(ifit_engine_add(&e, far[0], far[1], far[2], 0), IFIT_ENG_GATED) << i;
+  }
+  EXPECT_EQ(ifit_engine_add(&e, far[0], far[1], far[2], 0), IFIT_ENG_OK);
+  EXPECT_EQ(ifit_engine_add(&e, far[0], far[1], far[2], 0), IFIT_ENG_OK);
+  EXPECT_EQ(e.mom.n, 66);
+  const int16_t near[3] = {static_cast<int16_t>(kCentre[0] + 2000),
+                           static_cast<int16_t>(kCentre[1]), static_cast<int16_t>(kCentre[2])};
+  EXPECT_EQ(ifit_engine_add(&e, near[0], near[1], near[2], 0), IFIT_ENG_OK);
+  EXPECT_EQ(ifit_engine_add(&e, far[0], far[1], far[2], 0), IFIT_ENG_GATED);
+  // the band's edges about the anchor: 1/4 and 7/4 radii
+  const int16_t cx = e.anchor_c[0], cy = e.anchor_c[1], cz = e.anchor_c[2];
+  const int r = e.anchor_r;
+  EXPECT_EQ(ifit_engine_add(&e, static_cast<int16_t>(cx + r * 26 / 100), cy, cz, 0), IFIT_ENG_OK);
+  EXPECT_EQ(ifit_engine_add(&e, static_cast<int16_t>(cx + r * 24 / 100), cy, cz, 0),
+            IFIT_ENG_GATED);
+  EXPECT_EQ(ifit_engine_add(&e, static_cast<int16_t>(cx + r * 174 / 100), cy, cz, 0), IFIT_ENG_OK);
+  EXPECT_EQ(ifit_engine_add(&e, static_cast<int16_t>(cx + r * 176 / 100), cy, cz, 0),
+            IFIT_ENG_GATED);
 }

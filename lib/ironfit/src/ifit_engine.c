@@ -143,6 +143,20 @@ ifit_eng_status ifit_engine_start(ifit_engine *e, uint8_t model, uint16_t target
   return IFIT_ENG_OK;
 }
 
+/* 1 when h (counts from the anchor's centre, each within +-65535) lies
+ * outside the gate's band about the anchor's radius r (counts, > 0). In
+ * halved counts the squares fit uint32: d2 <= 3 * 2^30, 3.0625 r2 < 2^32. */
+static IFIT_NOINLINE uint8_t outlier(const int32_t *h, uint16_t r) {
+  uint32_t d2 = 0;
+  for (const int32_t *end = h + 3; h != end; h++) {
+    const int16_t q = (int16_t)(*h >> 1);  /* arithmetic on AVR and hosts */
+    d2 += (uint32_t)((int32_t)q * q);
+  }
+  const uint16_t rh = r >> 1;
+  const uint32_t lo2 = ((uint32_t)rh * rh) >> 4;  /* (r / 4)^2 */
+  return d2 < lo2 || d2 > lo2 * 49u;              /* (7 r / 4)^2 */
+}
+
 static IFIT_NOINLINE uint8_t target_reached(const ifit_engine *e) {
   const uint16_t n = e->mom.n;
   return n == IFIT_MOM_MAX_N || (e->target_n != 0u && n >= e->target_n);
@@ -162,6 +176,20 @@ ifit_eng_status ifit_engine_add(ifit_engine *e, int16_t x, int16_t y, int16_t z,
   if (saturated) {
     return IFIT_ENG_SKIPPED;
   }
+  /* relative to the anchor: for the gate, then the bins */
+  const int16_t v[3] = {x, y, e->anchor_model == IFIT_MODEL_PLANAR ? 0 : z};
+  int32_t h[3];
+  for (uint8_t i = 0; i < 3; i++) {
+    h[i] = (int32_t)v[i] - e->anchor_c[i];
+  }
+  if (e->source == IFIT_ENG_SRC_SENSOR && e->anchor_r != 0u && outlier(h, e->anchor_r)) {
+    if (e->gate_run < IFIT_ENG_GATE_RUN) {
+      e->gate_run++;
+      return IFIT_ENG_GATED;
+    }
+  } else {
+    e->gate_run = 0;  /* inside the band (or not gated): the gate closes again */
+  }
   IFIT_MARK_BEGIN(IFIT_MARK_ACCUM);
   const ifit_status st = ifit_mom_add(&e->mom, x, y, z);
   IFIT_MARK_END(IFIT_MARK_ACCUM);
@@ -169,11 +197,6 @@ ifit_eng_status ifit_engine_add(ifit_engine *e, int16_t x, int16_t y, int16_t z,
     return IFIT_ENG_TARGET;  /* cannot happen below the limit; stop either way */
   }
   if (e->anchor_r != 0u) {  /* bin the direction about the anchor */
-    const int16_t v[3] = {x, y, e->anchor_model == IFIT_MODEL_PLANAR ? 0 : z};
-    int32_t h[3];
-    for (uint8_t i = 0; i < 3; i++) {
-      h[i] = (int32_t)v[i] - e->anchor_c[i];
-    }
     (void)ifit_cov_add_counts(&e->cov, h);
   }
   if (e->mom.n % IFIT_ENG_ESTIMATE_EVERY == 0u) {

@@ -55,6 +55,18 @@
  *
  * Saturated samples (the caller's flag) never enter the sums or the bins.
  *
+ * Outlier gate. A sensor sample farther than 7/4 of the anchor's radius
+ * from its centre, or nearer than 1/4, is a spike (a glitch, a magnet
+ * passing by), not the field: it is not taken (IFIT_ENG_GATED). The band is
+ * wide because the anchor is a sphere and the data an ellipsoid: it holds
+ * ellipsoids of axis ratio 3 (an early anchor may still gate a few samples
+ * near their short axis). A run of IFIT_ENG_GATE_RUN gated
+ * samples in a row is not a spike but a wrong anchor (a short arc fitted
+ * early) or a changed field: from then on the gate takes every sample until
+ * one falls inside the band again, so at most IFIT_ENG_GATE_RUN samples of
+ * a stretch are lost. Samples before the first anchor, and host collections
+ * (`feed`: for verification every sample counts), are not gated.
+ *
  * Portable C99: no Arduino headers, no heap, no static state.
  */
 #ifndef IFIT_ENGINE_H
@@ -90,6 +102,7 @@ const char *ifit_engine_state_name(uint8_t state);
 #define IFIT_ENG_TARGET           5  /* add: the target count is reached (this sample
                                         completed it, or it came after and was not
                                         taken): call stop() */
+#define IFIT_ENG_GATED            6  /* add: an outlier (see the gate above), not taken */
 typedef uint8_t ifit_eng_status;
 
 /* ---- turn hints ------------------------------------------------------- */
@@ -107,6 +120,10 @@ const char *ifit_engine_hint_name(uint8_t hint);
 #define IFIT_ENG_ESTIMATE_EVERY 32u
 /* The anchor moves (bins cleared) past 1/8 of its radius. */
 #define IFIT_ENG_MOVE_DIV 8
+/* The outlier gate's band is 1/4 to 7/4 anchor radii (a 3:3:1 ellipsoid
+ * spans 0.4 to 1.2 of its sphere fit's radius, and an early centre may be
+ * off by a tenth); its longest run: */
+#define IFIT_ENG_GATE_RUN 8u
 
 /* Fields are read-only for callers: change them only through the calls.
  * The small ones come first (cheap to reach on AVR), the sums last. */
@@ -121,6 +138,7 @@ typedef struct {
   uint16_t     anchor_r;   /* radius of the anchor, counts; 0: no anchor yet */
   float        residual;   /* residual_rms of the latest estimate (after stop: of the
                               result); negative: none yet */
+  uint8_t      gate_run;   /* outliers gated in a row, up to IFIT_ENG_GATE_RUN */
   ifit_cov     cov;        /* bins hit since the anchor was set */
   ifit_moments mom;        /* exact sums of the samples taken */
 } ifit_engine;
@@ -144,7 +162,7 @@ ifit_eng_status ifit_engine_start(ifit_engine *e, uint8_t model, uint16_t target
                                   uint8_t source);
 
 /* One raw sample (counts). saturated != 0: the sensor clipped it; it is
- * refused (IFIT_ENG_SKIPPED). At the target count, or when the sums are
+ * refused (IFIT_ENG_SKIPPED). An outlier is refused as IFIT_ENG_GATED. At the target count, or when the sums are
  * full (65,535 samples), IFIT_ENG_TARGET. Every IFIT_ENG_ESTIMATE_EVERY
  * samples this call also runs the running estimate (a sphere fit). */
 ifit_eng_status ifit_engine_add(ifit_engine *e, int16_t x, int16_t y, int16_t z,
