@@ -466,3 +466,33 @@ TEST(EngineGate, ARunOfOutliersOpensTheGateUntilASampleFitsAgain) {
   EXPECT_EQ(ifit_engine_add(&e, static_cast<int16_t>(cx + r * 176 / 100), cy, cz, 0),
             IFIT_ENG_GATED);
 }
+
+TEST(EngineGate, AutoDoesNotGateAgainstAPlaneFittedToAFirstTilt) {
+  // The board is first tilted about one axis (the seed recording starts so): its
+  // first samples lie on an arc in one plane, the sphere fit finds them coplanar and
+  // auto's estimate falls back to a plane's circle, which says nothing about the
+  // 3-D samples that follow. They must all be taken.
+  const auto truth = make_truth(2000.0, 0.0, kCentre);
+  std::mt19937 rng(51);
+  std::normal_distribution<double> noise(0.0, 2.0);
+  std::vector<Sample> v;
+  const double tilt = 0.1745;  // the arc's plane: x-z turned 10 degrees about x
+  for (int i = 0; i < 40; i++) {  // 2 degrees a sample
+    const double a = i * 0.035, s = 2000 * std::sin(a);
+    v.push_back({static_cast<int16_t>(std::lround(kCentre[0] + 2000 * std::cos(a) + noise(rng))),
+                 static_cast<int16_t>(std::lround(kCentre[1] + s * std::sin(tilt) + noise(rng))),
+                 static_cast<int16_t>(std::lround(kCentre[2] + s * std::cos(tilt) + noise(rng)))});
+  }
+  const auto turning = make_samples(truth, 2000, 2.0, 52);
+  v.insert(v.end(), turning.begin(), turning.end());
+  ifit_engine e;
+  ifit_engine_init(&e);
+  ASSERT_EQ(ifit_engine_start(&e, IFIT_MODEL_AUTO, 0, IFIT_ENG_SRC_SENSOR), IFIT_ENG_OK);
+  for (size_t i = 0; i < v.size(); i++) {
+    ASSERT_EQ(ifit_engine_add(&e, v[i].x, v[i].y, v[i].z, 0), IFIT_ENG_OK) << i;
+    if (i == IFIT_ENG_ESTIMATE_EVERY - 1) {
+      EXPECT_EQ(e.anchor_model, IFIT_MODEL_PLANAR);  // the fallback the gate must ignore
+    }
+  }
+  EXPECT_EQ(e.anchor_model, IFIT_MODEL_SPHERE);
+}

@@ -182,7 +182,12 @@ ifit_eng_status ifit_engine_add(ifit_engine *e, int16_t x, int16_t y, int16_t z,
   for (uint8_t i = 0; i < 3; i++) {
     h[i] = (int32_t)v[i] - e->anchor_c[i];
   }
-  if (e->source == IFIT_ENG_SRC_SENSOR && e->anchor_r != 0u && outlier(h, e->anchor_r)) {
+  /* Not against auto's planar anchor: auto falls back to it when the sphere
+   * finds the data coplanar, which a board lying still at the start also
+   * is (the plane's circle is then fitted to noise). */
+  if (e->source == IFIT_ENG_SRC_SENSOR && e->anchor_r != 0u &&
+      (e->anchor_model == IFIT_MODEL_SPHERE || e->model == IFIT_MODEL_PLANAR) &&
+      outlier(h, e->anchor_r)) {
     if (e->gate_run < IFIT_ENG_GATE_RUN) {
       e->gate_run++;
       return IFIT_ENG_GATED;

@@ -64,8 +64,9 @@
  * samples in a row is not a spike but a wrong anchor (a short arc fitted
  * early) or a changed field: from then on the gate takes every sample until
  * one falls inside the band again, so at most IFIT_ENG_GATE_RUN samples of
- * a stretch are lost. Samples before the first anchor, and host collections
- * (`feed`: for verification every sample counts), are not gated.
+ * a stretch are lost. Samples before the first anchor, samples of auto
+ * against its planar fallback anchor, and host collections (`feed`: for
+ * verification every sample counts) are not gated.
  *
  * Portable C99: no Arduino headers, no heap, no static state.
  */
