@@ -302,20 +302,23 @@ class EngineRun:
         return self.sums.n
 
 
-def engine_collect(samples: np.ndarray, model: str = "auto", source: str = "sensor") -> EngineRun:
+def engine_collect(
+    samples: np.ndarray, model: str = "auto", source: str = "sensor", target: int = 0
+) -> EngineRun:
     """Collect int16 samples as the board does (ifit_engine: its outlier gate for a sensor
-    collection, its running coverage), then solve: the firmware's path from sample to fit."""
+    collection, its running coverage), then solve: the firmware's path from sample to fit.
+    `target`: stop once that many are taken, as `cal start MODEL N` does (0: all)."""
     lib = library()
     engine = Engine()
     ref = ctypes.byref(engine)
     lib.ifit_engine_init(ref)
-    if lib.ifit_engine_start(ref, MODEL_CODES[model], 0, ENG_SOURCES[source]) != ENG_OK:
+    if lib.ifit_engine_start(ref, MODEL_CODES[model], target, ENG_SOURCES[source]) != ENG_OK:
         raise ValueError(f"the engine refused model {model!r} from {source!r}")
     add, gated = lib.ifit_engine_add, []
     for row, (x, y, z) in enumerate(as_int16_samples(samples).tolist()):
         status = add(ref, x, y, z, 0)
         if status == ENG_TARGET:
-            break  # the sums are full (65,535 samples): the board stops there too
+            break  # the target, or full sums (65,535 samples): the board stops there too
         if status == ENG_GATED:
             gated.append(row)
     out = Result()

@@ -24,7 +24,7 @@ from test_e2e_support import (
     synthetic,
 )
 
-from ironfit import csvio, metrics, moments, reference
+from ironfit import core, csvio, metrics, moments, reference
 from ironfit.commands.info import active_cal
 from ironfit.commands.stream import parse_stream_line
 from ironfit.device import Board, Line
@@ -101,6 +101,23 @@ def test_raw_samples_streamed_while_collecting_are_the_ones_summed(board, tmp_pa
     assert taken is not None, "the streamed samples do not contain the ones the board summed"
     truth = rec.data.truth.to_json()
     check_against_reference_and_truth(cal.a_inv, cal.b, cal.fields.model, taken, truth)
+
+
+@each_board
+def test_the_boards_outlier_gate_is_the_engines_on_the_streamed_samples(board, tmp_path):
+    """With spikes in the data, the board's sums are those of the host's run of the same
+    engine (core.engine_collect, the gate included) over the samples it streamed."""
+    rec = synthetic(tmp_path, n=3000, seed=27, outliers=0.02)
+    with sim_board(board, data=rec.path, loop=True) as sb:
+        streamed = collect_with_raw_stream(sb.board, STREAMED_SAMPLES)
+        sums = board_sums(sb.board)
+    mirrored = [
+        run
+        for start in range(len(streamed) - sums.n + 1)
+        if (run := core.engine_collect(streamed[start:], "auto", target=sums.n)).sums == sums
+    ]
+    assert len(mirrored) == 1, "no start in the stream gives the board's exact sums"
+    assert len(mirrored[0].gated) >= 5  # 2 % spikes in about 600 samples: most were gated
 
 
 def collect_with_raw_stream(board: Board, samples: int) -> np.ndarray:
