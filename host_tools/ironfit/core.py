@@ -94,6 +94,7 @@ class Engine(ctypes.Structure):
         ("target_n", ctypes.c_uint16),
         ("anchor_c", ctypes.c_int16 * 3),
         ("anchor_r", ctypes.c_uint16),
+        ("gated", ctypes.c_uint16),
         ("residual", ctypes.c_float),
         ("gate_run", ctypes.c_uint8),
         ("cov", Cov),

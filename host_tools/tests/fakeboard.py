@@ -300,7 +300,8 @@ class FakeBoard:
     def _reply(self, data: list[str], final: str) -> None:
         for line in [*data, final]:
             if self.chatter:
-                self.send(f"p n={len(self._samples())} cov=0.1000 res=- hint=+z", droppable=True)
+                n = len(self._samples())
+                self.send(f"p n={n} cov=0.1000 res=- hint=+z gated=0", droppable=True)
                 self.send(f"s raw {int(self.now_ms())} 1 2 3 4 5 6 -", droppable=True)
                 self.send("! sensor ok")
             self.send(line)
@@ -328,7 +329,7 @@ class FakeBoard:
         c = self.collection
         if c is not None and self.settings["progress"] and now >= self._next_progress_ms:
             self._next_progress_ms = now + PROGRESS_MS
-            self.send(f"p n={len(c.samples)} cov=0.5000 res=- hint=-z", droppable=True)
+            self.send(f"p n={len(c.samples)} cov=0.5000 res=- hint=-z gated=0", droppable=True)
 
     def _sample(self, t_ms: float) -> None:
         row = self.samples[self._row % len(self.samples)]
@@ -436,7 +437,7 @@ class FakeBoard:
     def _cal_status(self, a: list[str]) -> tuple[list[str], str]:
         n = len(self._samples()) if self.collection else self.last_sums.n
         model = self.collection.model if self.collection else "auto"
-        return [], f"ok state={self.state} n={n} cov=0.5000 res=- model={model}"
+        return [], f"ok state={self.state} n={n} cov=0.5000 res=- model={model} gated=0"
 
     def _solve(self) -> tuple[Collection, FitResult]:
         c = self.collection

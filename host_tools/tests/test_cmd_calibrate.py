@@ -109,6 +109,15 @@ def test_progress_lines_are_shown_and_progress_restored(cli):
     assert "/150 samples | coverage" in run.err
 
 
+def test_progress_text_counts_the_gated_spikes():
+    line = parse_line("p n=120 cov=0.5000 res=- hint=-z gated=3")
+    assert calibrate.progress_text(line, 300).endswith("least covered: -z | 3 spikes kept out")
+    quiet = parse_line("p n=120 cov=0.5000 res=- hint=-z gated=0")
+    assert "spikes" not in calibrate.progress_text(quiet, 300)
+    old = parse_line("p n=120 cov=0.5000 res=- hint=-z")  # firmware before the gate
+    assert calibrate.progress_text(old, 0).endswith("least covered: -z")
+
+
 def test_a_failed_fit_exits_1_with_the_reason(cli):
     same = np.tile([[100, 200, 300, 0, 0, 16384]], (50, 1))
     with FakeBoard(samples=same, speed=20.0) as fake:

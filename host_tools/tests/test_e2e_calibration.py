@@ -176,6 +176,7 @@ def test_the_board_keeps_outlier_spikes_out_of_its_calibration(board, cli, tmp_p
         assert sim.stop() == 0, sim.err
     result = fit_json(tmp_path / "cal.json")
     assert result["status"] == "ok" and result["n"] == 1500
+    assert "spikes kept out" in run.err  # the progress lines say so while collecting
     on_board = metrics.worst_direction_error_deg(
         np.array(result["A_inv"]), np.array(result["b"]), a_true, b_true
     )

@@ -294,6 +294,38 @@ TEST(DeviceCalibration, SensorSamplesSkipSaturationAndFinishByThemselves) {
   EXPECT_EQ(fields(last(b.cmd("cal sums"))).at("n"), "300");
 }
 
+TEST(DeviceCalibration, SpikesAreGatedAndCounted) {
+  // Sensor samples on a sphere with a spike of 3 radii every 50th: the gate keeps
+  // each out of the sums, and `p` lines and `cal status` count them.
+  Board b;
+  b.take();
+  const auto v = make_samples(make_truth(2000.0, 0.5, kCentre), 500, 1.0, 17);
+  ASSERT_EQ(last(b.cmd("cal start full")).rfind("ok", 0), 0u);
+  uint32_t t = 0;
+  int spikes = 0;
+  for (size_t i = 0; i < v.size(); i++) {
+    if (i >= 100 && i % 50 == 0) {  // after the first estimates
+      b.sample(static_cast<int16_t>(v[i].x + 6000), v[i].y, v[i].z, t += 20), spikes++;
+    }
+    b.sample(v[i].x, v[i].y, v[i].z, t += 20);
+    b.tick(t);
+  }
+  const auto lines = b.take();
+  ASSERT_FALSE(lines.empty());
+  EXPECT_EQ(fields(lines.back()).at("gated"), std::to_string(spikes));  // the last p line
+  const auto st = fields(last(b.cmd("cal status")));
+  EXPECT_EQ(st.at("gated"), std::to_string(spikes));
+  EXPECT_EQ(st.at("n"), "500");
+  ASSERT_EQ(last(b.cmd("cal stop")).rfind("ok", 0), 0u);
+  EXPECT_EQ(fields(last(b.cmd("cal status"))).at("gated"), std::to_string(spikes));
+  // a host collection takes the same spike
+  ASSERT_EQ(last(b.cmd("cal start full 0 host")).rfind("ok", 0), 0u);
+  for (size_t i = 0; i < 100; i++) b.cmd("feed " + std::to_string(v[i].x) + " " +
+                                          std::to_string(v[i].y) + " " + std::to_string(v[i].z));
+  EXPECT_EQ(fields(last(b.cmd("feed 9999 0 0"))).at("n"), "101");
+  EXPECT_EQ(fields(last(b.cmd("cal status"))).at("gated"), "0");
+}
+
 // ---- EEPROM -----------------------------------------------------------------------
 
 TEST(DeviceEeprom, SaveLoadClearAndRefusals) {

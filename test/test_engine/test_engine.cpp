@@ -385,6 +385,9 @@ TEST(EngineGate, SpikesStayOutOfASensorCollectionsSums) {
       spikes_gated += st == IFIT_ENG_GATED && spike[i];
     }
     EXPECT_EQ(e.mom.n, v.size() - gated);
+    ifit_eng_progress p;
+    ifit_engine_progress(&e, &p);
+    EXPECT_EQ(p.gated, gated);  // what `p` lines and `cal status` report
     if (source == IFIT_ENG_SRC_SENSOR) {
       EXPECT_EQ(gated, spikes_gated);  // no clean sample lost
       EXPECT_GE(spikes_gated, 15);     // of 30 spikes: those within the band stay

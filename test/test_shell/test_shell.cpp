@@ -151,7 +151,7 @@ TEST(ShellDevice, ManyLinesInOneWriteAreEachAnswered) {
   EXPECT_EQ(lines[0], "ok pong");
   EXPECT_EQ(lines[1], "ok pong");
   EXPECT_EQ(err_code(lines[2]), "bad_args");
-  EXPECT_EQ(lines[3], "ok state=idle n=0 cov=0.0000 res=- model=auto");
+  EXPECT_EQ(lines[3], "ok state=idle n=0 cov=0.0000 res=- model=auto gated=0");
 }
 
 TEST(ShellDevice, CalStartArgumentsInTheirOrder) {

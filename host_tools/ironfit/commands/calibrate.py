@@ -194,7 +194,7 @@ def fit_from_event(board: Board, event: Line, requested: str) -> BoardFit:
 
 
 def progress_text(p: Line, target: int) -> str:
-    """`p n=N cov=C res=R hint=DIR` as a status line."""
+    """`p n=N cov=C res=R hint=DIR [gated=G]` as a status line."""
     n = parse_int(p.fields.get("n", "0"), p.text)
     cov = _number(p, "cov")
     res = p.fields.get("res", "-")
@@ -205,9 +205,11 @@ def progress_text(p: Line, target: int) -> str:
         count = f"[{bar}] {n}/{target} samples"
     else:
         count = f"{n} samples (Enter or Ctrl-C to stop)"
+    gated = parse_int(p.fields.get("gated", "0"), p.text)
+    spikes = f" | {gated} spikes kept out" if gated else ""
     return (
         f"{count} | coverage {100 * cov:3.0f} % | residual {res_text} | "
-        f"least covered: {p.fields.get('hint', '?')}"
+        f"least covered: {p.fields.get('hint', '?')}{spikes}"
     )
 
 

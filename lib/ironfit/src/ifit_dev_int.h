@@ -126,9 +126,10 @@ extern const char ifit_dev_sub_tail[];
 #define P_COV   "\x00"
 #define P_RES   "\x04"
 #define P_N     "\x08"
-#define P_HINT  "\x0A"
-#define P_STATE "\x0B"
-#define P_MODEL "\x0C"
+#define P_GATED "\x0A"
+#define P_HINT  "\x0C"
+#define P_STATE "\x0D"
+#define P_MODEL "\x0E"
 /* ifit_device, from `set` (the same on AVR and hosts: the fields from `set` to `eng`): */
 #define D_SENSOR    "\x05"  /* ifit_dev_sensor */
 #define D_ADDR      "\x06"

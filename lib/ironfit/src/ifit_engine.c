@@ -190,6 +190,7 @@ ifit_eng_status ifit_engine_add(ifit_engine *e, int16_t x, int16_t y, int16_t z,
       outlier(h, e->anchor_r)) {
     if (e->gate_run < IFIT_ENG_GATE_RUN) {
       e->gate_run++;
+      e->gated += e->gated != 0xFFFFu;
       return IFIT_ENG_GATED;
     }
   } else {
@@ -291,6 +292,7 @@ void ifit_engine_progress(const ifit_engine *e, ifit_eng_progress *out) {
     return;
   }
   out->n = e->mom.n;
+  out->gated = e->gated;
   out->coverage = coverage_of(e);
   out->residual = e->residual;
   out->hint = turn_hint(e);

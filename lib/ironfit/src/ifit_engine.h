@@ -137,6 +137,7 @@ typedef struct {
   uint16_t     target_n;   /* stop after this many samples; 0: until stop() */
   int16_t      anchor_c[3];/* centre the bins are relative to, counts */
   uint16_t     anchor_r;   /* radius of the anchor, counts; 0: no anchor yet */
+  uint16_t     gated;      /* samples the outlier gate kept out (up to 65535) */
   float        residual;   /* residual_rms of the latest estimate (after stop: of the
                               result); negative: none yet */
   uint8_t      gate_run;   /* outliers gated in a row, up to IFIT_ENG_GATE_RUN */
@@ -150,6 +151,7 @@ typedef struct {
   float    coverage;  /* 0..1, estimated (see above) */
   float    residual;  /* running estimate's residual_rms; negative: none yet */
   uint16_t n;         /* samples taken */
+  uint16_t gated;     /* samples the outlier gate kept out */
   uint8_t  hint;      /* IFIT_ENG_HINT_* */
   uint8_t  state;     /* IFIT_ENG_* state */
   uint8_t  model;     /* the requested model; after stop the one used (result_model) */
