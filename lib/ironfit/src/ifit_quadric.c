@@ -69,7 +69,12 @@ IFIT_NOINLINE static float cube_root(float x) {
   IFIT_SAVES("r16");
   int e;
   (void)frexpf(x, &e);
-  float y = ldexpf(1.0f, e / 3);  /* within a factor 2 of the root */
+  /* e / 3 toward zero, without a 16-bit signed division (linked for this
+   * alone): |e| <= 149, and a / 3 = a 171 / 512 rounded down for any byte a */
+  const uint8_t neg = (uint8_t)(-(e < 0));
+  int8_t third = (int8_t)((uint16_t)((uint8_t)(((uint8_t)e ^ neg) - neg) * 171u) >> 9);
+  third = (int8_t)((third ^ neg) - neg);
+  float y = ldexpf(1.0f, third);  /* within a factor 2 of the root */
   for (uint8_t i = 0; i < 6; i++) {
     y = (2.0f * y + x / (y * y)) * (1.0f / 3.0f);
   }
