@@ -72,7 +72,7 @@ static ifit_status shape(const ifit_centred *cd, uint8_t dim) {
   float top = 0.0f;
   const float *d = l;  /* walks the diagonal: IFIT_PK(i, i) */
   for (uint8_t i = 0; i < dim; i++, d += i + 1) {
-    top = fmaxf(top, *d);
+    top = ifit_max(top, *d);
   }
   const float flat = IFIT_FLAT_RATIO * top;
   uint8_t low = 0;
@@ -149,7 +149,7 @@ static ifit_status solve_model(const ifit_centred *cd, ifit_model model, ifit_re
     return st;
   }
   const float unexplained = 1.0f - f.r.delta * f.v1_norm2;  /* mean (D.v)^2 */
-  out->residual_rms = ldexpf(sqrtf(fmaxf(unexplained, 0.0f)) / f.s, -1);  /* / (2 s), exactly */
+  out->residual_rms = ldexpf(sqrtf(ifit_max(0.0f, unexplained)) / f.s, -1);  /* / (2 s), exactly */
   /* a_inv, b, field and residual_rms are 14 consecutive floats (checked above) */
   const float *numbers = (const float *)((const char *)out + offsetof(ifit_result, a_inv));
   return ifit_finite(numbers, 14) ? IFIT_OK : IFIT_E_NUMERIC;
@@ -214,7 +214,7 @@ IFIT_NOINLINE static ifit_status fit_auto(const ifit_centred *cd, ifit_result *o
     if (fit_model(cd, shape3, m, IFIT_REASON_BIC, out) == IFIT_OK) {
       const float rms = out->residual_rms;
       out->model_residual[m - 1] = rms;
-      const float rms2 = fmaxf(rms * rms, 1.0e-30f);
+      const float rms2 = ifit_max(1.0e-30f, rms * rms);
       /* ties keep the simpler model */
       if (!best || bic_lower(best_rms2 / rms2, n, (uint8_t)(3 * (m - best)))) {
         best = m;

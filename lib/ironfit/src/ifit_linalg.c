@@ -31,6 +31,19 @@ IFIT_NOINLINE uint8_t ifit_positive(float x) {
   return x > 0.0f;
 }
 
+IFIT_NOINLINE float ifit_max(float lo, float x) {
+  /* Non-negative floats order as their bits, up to +inf's 0x7F800000;
+   * a negative x or a NaN has more (or its sign bit): never above lo. */
+  uint32_t l, u;
+  memcpy(&l, &lo, sizeof l);
+  memcpy(&u, &x, sizeof u);
+  if (u > l && u <= 0x7F800000ul) {
+    l = u;
+  }
+  memcpy(&lo, &l, sizeof lo);
+  return lo;
+}
+
 IFIT_NOINLINE uint8_t ifit_pk(uint8_t i, uint8_t j) {
   return i >= j ? IFIT_PK(i, j) : IFIT_PK(j, i);
 }

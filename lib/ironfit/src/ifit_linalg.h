@@ -28,6 +28,12 @@ uint8_t ifit_finite(const float *x, uint8_t n);
 /* x > 0 (0 for NaN): one copy of the comparison's call in flash. */
 uint8_t ifit_positive(float x);
 
+/* fmaxf(lo, x) for lo >= +0 (not -0, not NaN): x if x > lo, else lo (so
+ * lo for a NaN x, as fmaxf). Every max of the fit is one from 0 or a
+ * positive bound up, and for such an lo the compare is one of the bits,
+ * without a float call or libm's fmax. */
+float ifit_max(float lo, float x);
+
 /* Packed index of symmetric element (i, j) in either order. */
 uint8_t ifit_pk(uint8_t i, uint8_t j);
 

@@ -86,7 +86,7 @@ IFIT_NOINLINE static uint8_t plausible(const float *e, uint8_t n) {
   float hi = 0.0f;
   const float *end = e + n, *ek;
   for (ek = e; ek < end; ek++) {
-    hi = fmaxf(hi, *ek);
+    hi = ifit_max(hi, *ek);
   }
   for (ek = e; ek < end; ek++) {  /* the smallest decides */
     if (!(ifit_positive(*ek) && hi <= IFIT_MAX_AXIS_RATIO2 * *ek)) {

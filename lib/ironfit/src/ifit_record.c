@@ -290,7 +290,7 @@ ifit_rec_status ifit_rec_validate(const ifit_record *r) {
     if (!in_range(r->b[k], LIM_OFFSET)) return s;
   }
   for (const float *d = a; d < a + 9; d += 4) {
-    diag = fmaxf(diag, fabsf(*d));  /* largest |a_kk|: the matrix's scale */
+    diag = ifit_max(diag, fabsf(*d));  /* largest |a_kk|: the matrix's scale */
   }
   s++;  /* asymmetric */
   tol = diag * IFIT_REC_SYM_TOL;

@@ -209,7 +209,7 @@ IFIT_NOINLINE ifit_status ifit_solve_branch(const ifit_reduced *r, ifit_model mo
   /* mu: the largest diagonal entry of K, if positive (0 otherwise) */
   float mu = 0.0f;
   for (uint8_t i = 0, d = 0; i < p; i++, d = (uint8_t)(d + i + 1)) {  /* d = IFIT_PK(i, i) */
-    mu = fmaxf(mu, -k[d]);
+    mu = ifit_max(mu, -k[d]);
   }
   if (!ifit_positive(mu)) {
     return IFIT_E_NUMERIC;  /* Sylvester: C has a positive eigenvalue, so K must */
