@@ -24,6 +24,16 @@
 #define ifit_flash_str(p) (*(const char *const *)(p))
 #endif
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+/* Text number k (from 0) of a flash list of NUL-separated strings
+ * (ifit_status.c). */
+const char *ifit_flash_nth(const char *list, uint8_t k);
+#ifdef __cplusplus
+}
+#endif
+
 /* Keeps a helper out of line: inlined into a loop, avr-gcc widens a
  * 16 x 16 -> 32 bit multiply to a 32 x 32 library call (3x the cycles). */
 #if defined(__GNUC__)

@@ -80,15 +80,8 @@ const char *ifit_shell_next(const char *word) {
 
 /* ---- tables ------------------------------------------------------------- */
 
-const char *ifit_shell_nth(const char *list, uint8_t count, uint8_t index) {
-  if (index >= count) {
-    return NULL;
-  }
-  for (; index > 0u; index--) {
-    while (ifit_flash_u8(list++) != 0u) {
-    }
-  }
-  return list;
+IFIT_NOINLINE const char *ifit_shell_nth(const char *list, uint8_t count, uint8_t index) {
+  return index < count ? ifit_flash_nth(list, index) : NULL;
 }
 
 /* The first column of docs/PROTOCOL.md's command table, in command id order
@@ -156,35 +149,41 @@ uint8_t ifit_shell_find(const ifit_shell *sh, uint8_t count, uint8_t *name_words
 /* Messages for a person at a terminal: the AVR build leaves them out
  * (IFIT_MESSAGES, ifit_pgm.h; the host tools print their own text for each
  * code), so the board's error lines are `err CODE`. */
-#if IFIT_MESSAGES
-#define MSG(text) text
-#else
-#define MSG(text) ""
-#endif
 
-/* Wire name and message of each code, one after the other, from 1. */
+/* Wire name and message of each code, one after the other, from 1 (the
+ * names alone without the messages). */
+#if IFIT_MESSAGES
+#define MSG(text) text "\0"
+#define PER_CODE 2u
+#else
+#define MSG(text)
+#define PER_CODE 1u
+#endif
 static const char ERRORS[] IFIT_FLASH =
-    "unknown_command\0" MSG("see help") "\0"
-    "bad_args\0" MSG("wrong arguments") "\0"
-    "line_too_long\0" MSG("over 160 characters") "\0"
-    "bad_char\0" MSG("not printable ASCII") "\0"
-    "busy\0" MSG("cal stop first") "\0"
-    "not_collecting\0" MSG("no such collection") "\0"
-    "nothing_to_save\0" MSG("identity or stored") "\0"
-    "none_stored\0" MSG("EEPROM empty") "\0"
-    "no_cal\0" MSG("identity in use") "\0"
-    "invalid_cal\0" MSG("rejected") "\0"
-    "sensor\0" MSG("absent or failing") "\0"
+    "unknown_command\0" MSG("see help")
+    "bad_args\0" MSG("wrong arguments")
+    "line_too_long\0" MSG("over 160 characters")
+    "bad_char\0" MSG("not printable ASCII")
+    "busy\0" MSG("cal stop first")
+    "not_collecting\0" MSG("no such collection")
+    "nothing_to_save\0" MSG("identity or stored")
+    "none_stored\0" MSG("EEPROM empty")
+    "no_cal\0" MSG("identity in use")
+    "invalid_cal\0" MSG("rejected")
+    "sensor\0" MSG("absent or failing")
     "eeprom\0" MSG("write not verified");
 
 static const char UNKNOWN[] IFIT_FLASH = "unknown";
 
 static const char *err_text(uint8_t err, uint8_t message) {
   const uint8_t i = (uint8_t)(err - 1u);  /* 0 wraps past the table too */
-  const char *s = i < IFIT_ERR_COUNT - 1u
-                      ? ifit_shell_nth(ERRORS, 2u * (IFIT_ERR_COUNT - 1u), (uint8_t)(2u * i + message))
-                      : NULL;
-  return s != NULL ? s : UNKNOWN;
+  if (i >= IFIT_ERR_COUNT - 1u) {
+    return UNKNOWN;
+  }
+  if (PER_CODE == 1u && message) {
+    return UNKNOWN + sizeof UNKNOWN - 1u;  /* its NUL: the empty message */
+  }
+  return ifit_shell_nth(ERRORS, PER_CODE * (IFIT_ERR_COUNT - 1u), (uint8_t)(PER_CODE * i + message));
 }
 
 const char *ifit_shell_err_name(uint8_t err) { return err_text(err, 0); }

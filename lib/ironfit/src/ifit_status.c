@@ -40,14 +40,16 @@ static const char MESSAGES[] IFIT_FLASH =
     "unknown status code";
 #endif
 
-/* Text number k of a NUL-separated list in flash. */
-static const char *nth(const char *list, uint8_t k) {
+/* The one walk of a NUL-separated flash list (ifit_pgm.h): the device's
+ * lists use it too. */
+IFIT_NOINLINE const char *ifit_flash_nth(const char *list, uint8_t k) {
   while (k--) {
     while (ifit_flash_u8(list++) != 0) {
     }
   }
   return list;
 }
+#define nth ifit_flash_nth
 
 const char *ifit_status_name(ifit_status s) {
   return nth(NAMES, s < IFIT_STATUS_COUNT ? s : IFIT_STATUS_COUNT);
