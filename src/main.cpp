@@ -152,7 +152,9 @@ void service_sensor(uint32_t now) {
 // The sketch's own main() in place of the Arduino core's (which would add
 // serialEventRun() to every pass of the loop, for a serialEvent() this
 // sketch does not have).
-int main() {
+// In plain .text, not .text.startup: out of the window next to libm that
+// the float code uses (IFIT_NEAR_FP, lib/ironfit/src/ifit_pgm.h).
+__attribute__((section(".text"))) int main() {
   clock_begin();  // the ms count; interrupts on
   uart_begin(IFIT_SERIAL_BAUD);
 #if IFIT_I2C_BACKEND == IFIT_I2C_TWI

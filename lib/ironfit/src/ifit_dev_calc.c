@@ -26,7 +26,7 @@ static const binary BINARY[] IFIT_FLASH = {f_add, f_sub, f_mul, f_atan2};
 #define flash_binary(i) (BINARY[i])
 #endif
 
-uint8_t ifit_dev_calc(const uint8_t *p, float *r) {
+IFIT_NEAR_FP uint8_t ifit_dev_calc(const uint8_t *p, float *r) {
   float stack[STACK], *sp = stack;  /* sp: just above the top */
   for (uint8_t op; (op = ifit_flash_u8(p++)) != C_END;) {
     const uint8_t n = op & 0x1Fu;

@@ -49,7 +49,7 @@ IFIT_NOINLINE static float squares(const float *mu, uint8_t dim) {
 
 /* all_alike, collinear or coplanar from the sample covariance (x-y only
  * for dim 2); IFIT_OK if the data span the dimension. */
-static ifit_status shape(const ifit_centred *cd, uint8_t dim) {
+IFIT_NEAR_FP static ifit_status shape(const ifit_centred *cd, uint8_t dim) {
   const float *mu = cd->mu;
   /* The centred sums of squares (xx, yy, zz: numbers 4, 7, 9) are exact
    * integers rounded once: zero only if every sample sits on the centre. */
@@ -180,7 +180,7 @@ static ifit_status fit_model(const ifit_centred *cd, ifit_status shape_st, ifit_
 /* Whether x^n > n^dk (x the ratio of the best model's rms^2 to the
  * richer one's, dk its extra parameters): x^n by squaring, then dk
  * divisions by n. Out of line: fewer registers for fit_auto's frame. */
-IFIT_NOINLINE static uint8_t bic_lower(float x, uint16_t n, uint8_t dk) {
+IFIT_NEAR_FP IFIT_NOINLINE static uint8_t bic_lower(float x, uint16_t n, uint8_t dk) {
   float power = 1.0f;
   for (uint16_t e = n; e; e >>= 1) {
     if (e & 1u) {

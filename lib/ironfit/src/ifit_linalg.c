@@ -111,7 +111,7 @@ void ifit_tri_solve_dir(const float *l, uint8_t n, float *b, uint8_t off, uint8_
   }
 }
 
-float ifit_sym_norm2(const float *a, uint8_t n, uint8_t off_only) {
+IFIT_NEAR_FP float ifit_sym_norm2(const float *a, uint8_t n, uint8_t off_only) {
   float s = 0.0f;
   for (uint8_t i = 0; i < n; i++) {
     for (uint8_t j = 0; j <= i; j++) {
@@ -127,7 +127,7 @@ float ifit_sym_norm2(const float *a, uint8_t n, uint8_t off_only) {
 }
 
 /* (x, y) <- (c x - s y, s x + c y), cs = {c, s} */
-IFIT_NOINLINE static void rotate(float *x, float *y, const float cs[2]) {
+IFIT_NEAR_FP IFIT_NOINLINE static void rotate(float *x, float *y, const float cs[2]) {
   const float a = *x, b = *y;
   *x = cs[0] * a - cs[1] * b;
   *y = cs[1] * a + cs[0] * b;
@@ -135,7 +135,7 @@ IFIT_NOINLINE static void rotate(float *x, float *y, const float cs[2]) {
 
 /* The Jacobi rotation in the (p, q) plane, q > p, that zeroes a_qp; its
  * columns also rotate v if v is not NULL. */
-IFIT_NOINLINE static void jacobi_rotate(float *a, float *v, uint8_t n, uint8_t p, uint8_t q) {
+IFIT_NEAR_FP IFIT_NOINLINE static void jacobi_rotate(float *a, float *v, uint8_t n, uint8_t p, uint8_t q) {
   float *app = elem(a, p, p), *aqq = elem(a, q, q), *aqp = elem(a, q, p);
   /* t = tan of the angle that zeroes a_qp, the smaller root of
    * t^2 + 2 theta t - 1 = 0 with theta = d / h: h / (|d| + sqrt(d^2 + h^2)),
@@ -164,7 +164,7 @@ IFIT_NOINLINE static void jacobi_rotate(float *a, float *v, uint8_t n, uint8_t p
   }
 }
 
-uint8_t ifit_jacobi(float *a, float *v, uint8_t n, float tol2) {
+IFIT_NEAR_FP uint8_t ifit_jacobi(float *a, float *v, uint8_t n, float tol2) {
   IFIT_SAVES("r8");  /* closes the gap r8 in r4..r17 (see ifit_pgm.h) */
   /* Rotations keep the Frobenius norm, so the target is fixed; an entry
    * whose square is below target / 32 is skipped, which ends the sweeps

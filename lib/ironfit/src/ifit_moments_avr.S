@@ -157,7 +157,8 @@
   adc \w2, ZERO
 .endm
 
-  .section .text.ifit_mom_accumulate,"ax",@progbits
+  /* plain .text: out of the window next to libm (IFIT_NEAR_FP, ifit_pgm.h) */
+  .section .text,"ax",@progbits
   .global ifit_mom_accumulate
   .type ifit_mom_accumulate, @function
 ifit_mom_accumulate:

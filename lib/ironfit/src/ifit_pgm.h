@@ -42,6 +42,19 @@ const char *ifit_flash_nth(const char *list, uint8_t k);
 #define IFIT_NOINLINE
 #endif
 
+/* Placement on AVR: a call reaches 4 KB with a 2-byte rcall (-mrelax),
+ * beyond that it is a 4-byte call. The linker puts named .text.* sections
+ * after the rest of the code and just before libgcc and libm, so the
+ * functions that call the float routines most (per byte of their own)
+ * carry IFIT_NEAR_FP and sit next to them; the sketch's main and the
+ * moment assembly, which call none, are kept in plain .text, out of that
+ * window. Flash only: no change of what the code does. */
+#if defined(__AVR__)
+#define IFIT_NEAR_FP __attribute__((section(".text.ifit_near_fp")))
+#else
+#define IFIT_NEAR_FP
+#endif
+
 /* avr-gcc's -mcall-prologues replaces a function's pushes and pops by the
  * shared __prologue_saves__ / __epilogue_restores__ only when the
  * registers it saves run unbroken up to r29. IFIT_SAVES("r17") in a

@@ -97,7 +97,7 @@ IFIT_NOINLINE static float s_entry(const ifit_wmom *w, uint8_t ci, uint8_t cj, f
  * r->delta and onto the trailing diagonal: try 0 2^-22 trace(M) / p (M's
  * diagonal is S11's less Y^T's rows squared), try 1 the rounding floor
  * 2^-20 trace(S11). Returns delta > 0. */
-IFIT_NOINLINE static uint8_t ridge(ifit_reduced *r, uint8_t attempt) {
+IFIT_NEAR_FP IFIT_NOINLINE static uint8_t ridge(ifit_reduced *r, uint8_t attempt) {
   float t = 0.0f;
   float *ri = r->f + IFIT_PK(r->q, 0);
   for (uint8_t pass = 0; pass < 2; pass++) {  /* the trace, then delta onto the diagonal */
@@ -150,7 +150,7 @@ IFIT_NOINLINE ifit_status ifit_reduce(const ifit_wmom *w, ifit_model model, ifit
 /* x <- C x in place (p floats), C one row of C_TABLE: within the leading
  * block x_m <- d_m x_m + off (sum of the block), below it d_m x_m. The d
  * and off of the table are 0 or powers of two: exact products. */
-IFIT_NOINLINE static void apply_c(const int8_t *c, float *x, uint8_t p) {
+IFIT_NEAR_FP IFIT_NOINLINE static void apply_c(const int8_t *c, float *x, uint8_t p) {
   const uint8_t blk = (uint8_t)ifit_flash_i8(&c[C_BLK]);
   float sum = 0.0f;
   for (uint8_t m = 0; m < blk; m++) {
@@ -190,7 +190,7 @@ static void build_k(const ifit_reduced *r, const int8_t *c, float *k) {
 }
 
 /* Out of line: see solve_quadric in ifit_fit.c (flash). */
-IFIT_NOINLINE ifit_status ifit_solve_branch(const ifit_reduced *r, ifit_model model,
+IFIT_NEAR_FP IFIT_NOINLINE ifit_status ifit_solve_branch(const ifit_reduced *r, ifit_model model,
                                             uint8_t branch, ifit_branch_work *work,
                                             float *v1_norm2) {
   const uint8_t p = r->p, q = r->q, n = r->n;
