@@ -92,11 +92,20 @@ static IFIT_NOINLINE uint32_t xf_scale(xf *x, int8_t p) {
   return (m >> 1) + (m & 1u);
 }
 
-/* |v| as m 2^e for finite nonzero v. */
+/* |v| as m 2^e for finite nonzero v, from its bits: 1.f 2^(E - 127) is
+ * (2^31 + f 2^8) 2^(E - 158), a subnormal 0.f 2^-126 is f 2^8 2^-157
+ * (normalised by xf_scale; the same m and e as frexpf would give). */
+#if !defined(__BYTE_ORDER__) || __BYTE_ORDER__ != __ORDER_LITTLE_ENDIAN__
+#error "ifit_text: xf_of reads a float's bytes little-endian"
+#endif
 static void xf_of(xf *x, float v) {
-  int e2;
-  x->m = (uint32_t)ldexpf(frexpf(fabsf(v), &e2), 32);  /* [0.5, 1) 2^32 */
-  x->e = (int16_t)(e2 - 32);
+  uint8_t b[4];  /* f in b[0], b[1] and b[2]'s low 7 bits; E from b[2] and b[3] */
+  memcpy(b, &v, sizeof b);
+  const uint8_t be = (uint8_t)(b[3] << 1 | b[2] >> 7);
+  const uint8_t m[4] = {0, b[0], b[1], (uint8_t)((b[2] & 0x7Fu) | (be != 0u ? 0x80u : 0u))};
+  memcpy(&x->m, m, sizeof m);
+  x->e = (int16_t)((be != 0u ? be : 1) - 158);
+  (void)xf_scale(x, 0);
 }
 
 /* ---- float formatting --------------------------------------------------- */
