@@ -25,6 +25,12 @@ void ifit_dev_set_saved(ifit_device *dev, uint8_t saved) {
                      : (uint8_t)(dev->flags & ~IFIT_DEV_F_SAVED);
 }
 
+/* One copy of the record's copy loop for every new calibration. */
+IFIT_NOINLINE void ifit_dev_use_cal(ifit_device *dev, const ifit_record *r, uint8_t saved) {
+  dev->cal = *r;
+  ifit_dev_set_saved(dev, saved);
+}
+
 void ifit_dev_set_identity(ifit_device *dev) {
   memset(&dev->cal, 0, sizeof dev->cal);
   for (uint8_t i = 0; i < 9u; i += 4u) {
@@ -33,9 +39,11 @@ void ifit_dev_set_identity(ifit_device *dev) {
   ifit_dev_set_saved(dev, 0);
 }
 
-/* " saved=yes seq=S" or " saved=no". */
+/* " saved=yes seq=S" or " saved=no" (also the report's, F_SUB). */
+const char ifit_dev_sub_saved[] IFIT_FLASH = " saved=yes seq=" F_U16 R_SEQ;
+const char ifit_dev_sub_unsaved[] IFIT_FLASH = " saved=no";
 static void saved_fields(const ifit_device *dev, uint8_t saved, const ifit_record *r) {
-  ifit_dev_print(dev, saved ? IFIT_P(" saved=yes seq=" F_U16 R_SEQ) : IFIT_P(" saved=no"), r);
+  ifit_dev_print(dev, saved ? ifit_dev_sub_saved : ifit_dev_sub_unsaved, r);
 }
 
 void ifit_dev_cal_fields(const ifit_device *dev, const ifit_record *r, uint8_t saved) {
@@ -107,8 +115,8 @@ typedef char ifit_dev_check_report[offsetof(report, mres) == 0x44 && offsetof(re
 const char ifit_dev_sub_report[] IFIT_FLASH =
     " model=" F_NAME R_MODEL N_MODEL " n=" F_U16 R_N F_IFZ X_STATUS F_SUB SUB_NUMBERS F_FI " fs=" F_U8 R_FS;
 const char ifit_dev_sub_tail[] IFIT_FLASH =
-    F_IF X_HOST " source=host" F_FI F_IFZ X_HOST F_IF X_SAVED " saved=yes seq=" F_U16 R_SEQ F_FI
-    F_IFZ X_SAVED " saved=no" F_FI F_FI;
+    F_IF X_HOST " source=host" F_FI F_IFZ X_HOST F_IF X_SAVED F_SUB SUB_SAVED F_FI
+    F_IFZ X_SAVED F_SUB SUB_UNSAVED F_FI F_FI;
 #define REPORT F_SUB SUB_REPORT
 #define TAIL F_SUB SUB_TAIL
 
@@ -164,8 +172,7 @@ static IFIT_NOINLINE void finish(ifit_device *dev, const ifit_result *res, uint8
     }
     x.good = (x.why | x.eeprom) == 0u;
     if (x.good) {
-      dev->cal = x.rec;
-      ifit_dev_set_saved(dev, x.saved);
+      ifit_dev_use_cal(dev, &x.rec, x.saved);
     }
   }
   ifit_dev_print(dev, event ? EVENT_LINE : RESULT_LINES, &x);
@@ -215,6 +222,9 @@ IFIT_DEV_CMD(ifit_dev_cmd_cal_start) {
   return 0;
 }
 
+/* `ok n=N` after cal sums and feed. */
+static const char OK_N[] IFIT_FLASH = "ok n=" F_U16 AT0 "\n";
+
 IFIT_DEV_CMD(ifit_dev_cmd_cal_report) {
   (void)a, (void)argc;
   if (id == IFIT_CMD_CAL_STATUS) {
@@ -241,7 +251,7 @@ IFIT_DEV_CMD(ifit_dev_cmd_cal_report) {
     (void)ifit_i96_to_dec(&v, s.dec);
     ifit_dev_print(dev, IFIT_P("* S " F_U8 AT0 " " F_STR "\x01" "\n"), &s);
   }
-  ifit_dev_print(dev, IFIT_P("ok n=" F_U16 AT0 "\n"), &dev->eng.mom.n);
+  ifit_dev_print(dev, OK_N, &dev->eng.mom.n);
   return 0;
 }
 
@@ -282,7 +292,7 @@ IFIT_DEV_CMD(ifit_dev_cmd_cal_store) {
       if (ifit_rec_load(store, &rec) != IFIT_REC_OK) {
         return IFIT_ERR_NONE_STORED;
       }
-      dev->cal = rec;  /* saved: the stored numbers and sequence number */
+      ifit_dev_use_cal(dev, &rec, 1);  /* the stored numbers and sequence number */
       ok = IFIT_P("ok loaded seq=" F_U16 R_SEQ "\n");
     }
     ifit_dev_set_saved(dev, 1);
@@ -311,8 +321,7 @@ IFIT_DEV_CMD(ifit_dev_cmd_cal_set) {
                    &st);
     return IFIT_DEV_REPLIED;
   }
-  dev->cal = rec;
-  ifit_dev_set_saved(dev, 0);
+  ifit_dev_use_cal(dev, &rec, 0);
   ifit_dev_print(dev, IFIT_P("ok set\n"), NULL);
   return 0;
 }
@@ -327,7 +336,7 @@ IFIT_DEV_CMD(ifit_dev_cmd_feed) {
   }
   const ifit_eng_status st =
       ifit_engine_add(&dev->eng, (int16_t)a[0].i, (int16_t)a[1].i, (int16_t)a[2].i, 0);
-  ifit_dev_print(dev, IFIT_P("ok n=" F_U16 AT0 "\n"), &dev->eng.mom.n);
+  ifit_dev_print(dev, OK_N, &dev->eng.mom.n);
   if (st == IFIT_ENG_TARGET) {
     ifit_dev_cal_finish_event(dev, IDLE_LINE(dev));  /* after the reply: the event follows it */
   }

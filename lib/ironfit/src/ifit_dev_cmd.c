@@ -85,6 +85,8 @@ uint8_t ifit_dev_args(const char *spec, const char *arg, uint8_t argc, ifit_arg 
   return used == argc;
 }
 
+static const char OK[] IFIT_FLASH = "ok\n";
+
 /* A final line of flash text (`ok ...`); returns 0 for the dispatcher. */
 static uint8_t ok_line(const ifit_device *dev, const char *fmt, const void *base) {
   ifit_dev_print(dev, fmt, base);
@@ -104,7 +106,7 @@ IFIT_DEV_CMD(ifit_dev_cmd_basic) {
     for (uint8_t row = 0; row < IFIT_SHELL_USAGE_ROWS; row++) {
       ifit_dev_print(dev, IFIT_P("* " F_NAME AT0 N_USAGE "\n"), &row);
     }
-    ok = IFIT_P("ok\n");
+    ok = OK;
   }
   return ok_line(dev, ok, NULL);
 }
@@ -174,7 +176,7 @@ IFIT_DEV_CMD(ifit_dev_cmd_config) {
       kv[1] = set[kv[0]];
       ifit_dev_print(dev, IFIT_P("* " F_NAME AT0 N_KEY " " F_U8 "\x01" "\n"), kv);
     }
-    return ok_line(dev, IFIT_P("ok\n"), NULL);
+    return ok_line(dev, OK, NULL);
   }
   if (argc != 2u) {
     return IFIT_ERR_BAD_ARGS;  /* a key without a value (the spec makes both optional) */

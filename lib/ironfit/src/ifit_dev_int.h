@@ -77,8 +77,13 @@ void ifit_dev_set_identity(ifit_device *dev);
 /* ... and on the end-of-collection report (ifit_dev_cal.c) */
 #define SUB_REPORT  "\x02"  /* " model=M n=N [numbers] fs=G" */
 #define SUB_TAIL    "\x03"  /* " source=host", " saved=yes seq=S" or " saved=no" */
+/* ... and on an ifit_record (or what starts with one) */
+#define SUB_SAVED   "\x04"  /* " saved=yes seq=S" */
+#define SUB_UNSAVED "\x05"  /* " saved=no" */
 extern const char ifit_dev_sub_report[];
 extern const char ifit_dev_sub_tail[];
+extern const char ifit_dev_sub_saved[];
+extern const char ifit_dev_sub_unsaved[];
 /* Name lists for F_NAME. */
 #define N_MODEL     "\x98"  /* auto sphere axis full planar (IFIT_MODEL_*) */
 #define N_STATUS    "\x01"  /* ifit_status_name */
@@ -220,6 +225,8 @@ void ifit_dev_cal_finish_event(ifit_device *dev, void *work);
 uint8_t ifit_dev_save_verified(const ifit_device *dev, ifit_record *r);
 /* Marks the calibration in use as the stored one (1) or not (0). */
 void ifit_dev_set_saved(ifit_device *dev, uint8_t saved);
+/* *r becomes the calibration in use, stored (saved 1) or not (0). */
+void ifit_dev_use_cal(ifit_device *dev, const ifit_record *r, uint8_t saved);
 
 /* ---- MotionCal mode (ifit_dev_motioncal.c) -------------------------------- */
 #define IFIT_DEV_MC_PACKET 68u  /* bytes of MotionCal's calibration packet */

@@ -118,8 +118,7 @@ static void accept(ifit_device *dev) {
     return;     /* the calibration in use stays */
   }
   const uint8_t saved = ifit_dev_save_verified(dev, &rec) == 0u;
-  dev->cal = rec;
-  ifit_dev_set_saved(dev, saved);
+  ifit_dev_use_cal(dev, &rec, saved);
   ifit_dev_print(dev, IFIT_P("! motioncal"), NULL);
   ifit_dev_cal_fields(dev, &dev->cal, saved);
   crlf(dev);
