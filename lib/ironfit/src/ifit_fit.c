@@ -49,7 +49,7 @@ IFIT_NOINLINE static float squares(const float *mu, uint8_t dim) {
 
 /* all_alike, collinear or coplanar from the sample covariance (x-y only
  * for dim 2); IFIT_OK if the data span the dimension. */
-static ifit_status shape(const ifit_centred *cd, uint8_t dim) {
+IFIT_NEAR_FP static ifit_status shape(const ifit_centred *cd, uint8_t dim) {
   const float *mu = cd->mu;
   /* The centred sums of squares (xx, yy, zz: numbers 4, 7, 9) are exact
    * integers rounded once: zero only if every sample sits on the centre. */
@@ -72,7 +72,7 @@ static ifit_status shape(const ifit_centred *cd, uint8_t dim) {
   float top = 0.0f;
   const float *d = l;  /* walks the diagonal: IFIT_PK(i, i) */
   for (uint8_t i = 0; i < dim; i++, d += i + 1) {
-    top = fmaxf(top, *d);
+    top = ifit_max(top, *d);
   }
   const float flat = IFIT_FLAT_RATIO * top;
   uint8_t low = 0;
@@ -149,7 +149,7 @@ static ifit_status solve_model(const ifit_centred *cd, ifit_model model, ifit_re
     return st;
   }
   const float unexplained = 1.0f - f.r.delta * f.v1_norm2;  /* mean (D.v)^2 */
-  out->residual_rms = ldexpf(sqrtf(fmaxf(unexplained, 0.0f)) / f.s, -1);  /* / (2 s), exactly */
+  out->residual_rms = ldexpf(sqrtf(ifit_max(0.0f, unexplained)) / f.s, -1);  /* / (2 s), exactly */
   /* a_inv, b, field and residual_rms are 14 consecutive floats (checked above) */
   const float *numbers = (const float *)((const char *)out + offsetof(ifit_result, a_inv));
   return ifit_finite(numbers, 14) ? IFIT_OK : IFIT_E_NUMERIC;
@@ -180,7 +180,7 @@ static ifit_status fit_model(const ifit_centred *cd, ifit_status shape_st, ifit_
 /* Whether x^n > n^dk (x the ratio of the best model's rms^2 to the
  * richer one's, dk its extra parameters): x^n by squaring, then dk
  * divisions by n. Out of line: fewer registers for fit_auto's frame. */
-IFIT_NOINLINE static uint8_t bic_lower(float x, uint16_t n, uint8_t dk) {
+IFIT_NEAR_FP IFIT_NOINLINE static uint8_t bic_lower(float x, uint16_t n, uint8_t dk) {
   float power = 1.0f;
   for (uint16_t e = n; e; e >>= 1) {
     if (e & 1u) {
@@ -214,7 +214,7 @@ IFIT_NOINLINE static ifit_status fit_auto(const ifit_centred *cd, ifit_result *o
     if (fit_model(cd, shape3, m, IFIT_REASON_BIC, out) == IFIT_OK) {
       const float rms = out->residual_rms;
       out->model_residual[m - 1] = rms;
-      const float rms2 = fmaxf(rms * rms, 1.0e-30f);
+      const float rms2 = ifit_max(1.0e-30f, rms * rms);
       /* ties keep the simpler model */
       if (!best || bic_lower(best_rms2 / rms2, n, (uint8_t)(3 * (m - best)))) {
         best = m;

@@ -24,12 +24,35 @@
 #define ifit_flash_str(p) (*(const char *const *)(p))
 #endif
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+/* Text number k (from 0) of a flash list of NUL-separated strings
+ * (ifit_status.c). */
+const char *ifit_flash_nth(const char *list, uint8_t k);
+#ifdef __cplusplus
+}
+#endif
+
 /* Keeps a helper out of line: inlined into a loop, avr-gcc widens a
  * 16 x 16 -> 32 bit multiply to a 32 x 32 library call (3x the cycles). */
 #if defined(__GNUC__)
 #define IFIT_NOINLINE __attribute__((noinline))
 #else
 #define IFIT_NOINLINE
+#endif
+
+/* Placement on AVR: a call reaches 4 KB with a 2-byte rcall (-mrelax),
+ * beyond that it is a 4-byte call. The linker puts named .text.* sections
+ * after the rest of the code and just before libgcc and libm, so the
+ * functions that call the float routines most (per byte of their own)
+ * carry IFIT_NEAR_FP and sit next to them; the sketch's main and the
+ * moment assembly, which call none, are kept in plain .text, out of that
+ * window. Flash only: no change of what the code does. */
+#if defined(__AVR__)
+#define IFIT_NEAR_FP __attribute__((section(".text.ifit_near_fp")))
+#else
+#define IFIT_NEAR_FP
 #endif
 
 /* avr-gcc's -mcall-prologues replaces a function's pushes and pops by the

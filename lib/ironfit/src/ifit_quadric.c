@@ -65,11 +65,16 @@ uint8_t ifit_quadric_outside_k4(const float v[IFIT_NV]) {
 /* x^(1/3) for x > 0 by Newton's method from a power-of-two start (libm's
  * cbrt costs 400 bytes of AVR flash): quadratic convergence, so a few
  * steps reach float precision for any exponent. */
-IFIT_NOINLINE static float cube_root(float x) {
+IFIT_NEAR_FP IFIT_NOINLINE static float cube_root(float x) {
   IFIT_SAVES("r16");
   int e;
   (void)frexpf(x, &e);
-  float y = ldexpf(1.0f, e / 3);  /* within a factor 2 of the root */
+  /* e / 3 toward zero, without a 16-bit signed division (linked for this
+   * alone): |e| <= 149, and a / 3 = a 171 / 512 rounded down for any byte a */
+  const uint8_t neg = (uint8_t)(-(e < 0));
+  int8_t third = (int8_t)((uint16_t)((uint8_t)(((uint8_t)e ^ neg) - neg) * 171u) >> 9);
+  third = (int8_t)((third ^ neg) - neg);
+  float y = ldexpf(1.0f, third);  /* within a factor 2 of the root */
   for (uint8_t i = 0; i < 6; i++) {
     y = (2.0f * y + x / (y * y)) * (1.0f / 3.0f);
   }
@@ -77,11 +82,11 @@ IFIT_NOINLINE static float cube_root(float x) {
 }
 
 /* 1 if every eigenvalue is positive and sqrt(e_max / e_min) <= 20. */
-IFIT_NOINLINE static uint8_t plausible(const float *e, uint8_t n) {
+IFIT_NEAR_FP IFIT_NOINLINE static uint8_t plausible(const float *e, uint8_t n) {
   float hi = 0.0f;
   const float *end = e + n, *ek;
   for (ek = e; ek < end; ek++) {
-    hi = fmaxf(hi, *ek);
+    hi = ifit_max(hi, *ek);
   }
   for (ek = e; ek < end; ek++) {  /* the smallest decides */
     if (!(ifit_positive(*ek) && hi <= IFIT_MAX_AXIS_RATIO2 * *ek)) {
@@ -92,7 +97,7 @@ IFIT_NOINLINE static uint8_t plausible(const float *e, uint8_t n) {
 }
 
 /* Out of line: see solve_quadric in ifit_fit.c (flash). */
-IFIT_NOINLINE ifit_status ifit_quadric_calibrate(const ifit_quadric *q, const int16_t c[3],
+IFIT_NEAR_FP IFIT_NOINLINE ifit_status ifit_quadric_calibrate(const ifit_quadric *q, const int16_t c[3],
                                                  int8_t k, ifit_result *out, float *s_out) {
   const uint8_t n = q->dim;
   const float *e = q->e;
