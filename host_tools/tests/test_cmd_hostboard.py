@@ -8,6 +8,7 @@ code on a pty with a CSV-fed sensor (real time, 50 Hz) and an EEPROM file;
 from __future__ import annotations
 
 import json
+import re
 import select
 import signal
 import subprocess
@@ -251,5 +252,22 @@ def test_motioncal_without_a_sensor_says_so(cli, tmp_path):
     try:
         run = cli("motioncal", "--port", hb.port)
         assert run.code == 1 and "sensor" in run.err
+    finally:
+        hb.stop()
+
+
+def test_calibrate_refuses_too_little_coverage_and_says_which_way_to_turn(cli, tmp_path):
+    band = tmp_path / "band.csv"  # tilts of +-30 degrees only: under half of the directions
+    synth.write(synth.generate(synth.SynthOptions(n=1000, seed=5, coverage="band")), band)
+    hb = HostBoard(tmp_path, band).start()
+    try:
+        run = cli("calibrate", "--port", hb.port, "--samples", "600", "--json")
+        assert run.code == 1, run.err
+        d = run.json()
+        assert d["status"] == "invalid_cal" and d["saved"] is False
+        assert "cover" in d["message"] and "it needs 50 %" in d["message"]
+        assert re.search(r"field points along its [+-][xyz] axis", d["message"]), d["message"]
+        info = cli("info", "--port", hb.port, "--json").json()
+        assert info["cal_active"]["model"] == "identity" and info["cal_stored"] is None
     finally:
         hb.stop()

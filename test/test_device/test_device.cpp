@@ -4,6 +4,7 @@
 // validation, settings, streams, progress and sensor events.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <string>
@@ -278,6 +279,49 @@ TEST(DeviceCalibration, AnImplausibleFieldIsReportedButNotUsed) {
   feed_all(b, v);
   EXPECT_EQ(last(b.cmd("cal stop")), "ok model=sphere source=host");
   EXPECT_EQ(fields(b.cmd("cal get")[0]).at("model"), "identity");
+}
+
+TEST(DeviceCalibration, TooLittleCoverageIsRefusedWithTheWayToTurn) {
+  // Directions only within about 45 degrees of +z (z >= 0.7): the fit is
+  // printed, refused for its coverage (below IFIT_DEV_COV_MIN) with the turn
+  // hint, and changes nothing, also with autosave. A full sphere passes.
+  Board b;
+  b.take();
+  ASSERT_EQ(last(b.cmd("config progress 0")), "ok progress=0");
+  ASSERT_EQ(last(b.cmd("config autosave 1")), "ok autosave=1");
+  const auto truth = make_truth(2400.0, 1.2, kCentre);
+  const auto cap = make_samples(truth, 600, 1.5, 21, 0.7);
+  ASSERT_EQ(last(b.cmd("cal start full")).rfind("ok", 0), 0u);
+  sense_all(b, cap);
+  const auto stop = b.cmd("cal stop");
+  EXPECT_EQ(err_code(last(stop)), "invalid_cal") << last(stop);
+  EXPECT_EQ(words(last(stop))[2], "coverage");
+  const auto result = fields(find_line(stop, "* result "));
+  EXPECT_EQ(result.at("status"), "ok");
+  EXPECT_LT(std::stod(result.at("cov")), IFIT_DEV_COV_MIN);
+  // the direction with the most empty bins (ifit_engine.h): any but +z, the one seen
+  const std::string hint = result.at("hint");
+  EXPECT_TRUE(hint == "-z" || hint == "+x" || hint == "-x" || hint == "+y" || hint == "-y") << hint;
+  EXPECT_FALSE(find_line(stop, "* A_inv ").empty());
+  EXPECT_EQ(fields(b.cmd("cal get")[0]).at("model"), "identity");
+  EXPECT_EQ(std::count(b.eeprom.begin(), b.eeprom.end(), 0xFF), 1024);  // nothing saved
+  // ended by its target: the event says the same
+  ASSERT_EQ(last(b.cmd("cal start full 600")).rfind("ok", 0), 0u);
+  const auto event = sense_all(b, cap, 20000);
+  ASSERT_EQ(event.size(), 1u);
+  EXPECT_EQ(event[0].rfind("! cal failed status=invalid_cal reason=coverage model=full n=600 ", 0), 0u)
+      << event[0];
+  EXPECT_EQ(fields(event[0]).at("hint"), hint);
+  // a host collection of the same samples is only reported, never refused
+  ASSERT_EQ(last(b.cmd("cal start full host")).rfind("ok", 0), 0u);
+  feed_all(b, cap);
+  EXPECT_EQ(last(b.cmd("cal stop")), "ok model=full source=host");
+  // the whole sphere passes, and no hint is printed
+  ASSERT_EQ(last(b.cmd("cal start full")).rfind("ok", 0), 0u);
+  sense_all(b, make_samples(truth, 600, 1.5, 22), 40000);
+  const auto good = b.cmd("cal stop");
+  EXPECT_EQ(last(good).rfind("ok model=full saved=yes", 0), 0u) << last(good);
+  EXPECT_EQ(fields(find_line(good, "* result ")).count("hint"), 0u);
 }
 
 TEST(DeviceCalibration, SensorSamplesSkipSaturationAndFinishByThemselves) {

@@ -51,7 +51,7 @@ ENGINE = "board"
 GOOD_RESIDUAL = 0.02  # residual_rms at most this: good
 FAIR_RESIDUAL = 0.05  # at most this: usable
 GOOD_COVERAGE = 0.70  # fraction of the 72 direction bins seen
-FAIR_COVERAGE = 0.40
+FAIR_COVERAGE = 0.50  # the board refuses a sensor collection's fit below this (IFIT_DEV_COV_MIN)
 EARTH_FIELD_UT = (20.0, 70.0)  # Earth's field is 25..65 uT; outside: a magnet nearby, or wrong fs
 
 
@@ -119,11 +119,26 @@ def _failed(status: str, model: str, n: int, message: str) -> FitResult:
     return FitResult(status=status, model=model, engine=ENGINE, n=n, message=message)
 
 
-def _fit_message(code: str, board_message: str) -> str:
+def _fit_message(code: str, board_message: str, line: Line | None = None) -> str:
+    """Why a collection gave no calibration; `line` (`* result` or `! cal failed`) has the
+    coverage and the turn hint of a fit the board refused for its coverage."""
+    if code == "invalid_cal" and board_message.split()[:1] == ["coverage"] and line is not None:
+        return coverage_refusal(_number(line, "cov"), line.fields.get("hint", "-"))
     try:
         return status_from_name(code).message
     except ValueError:
         return describe_error(code, board_message)
+
+
+def coverage_refusal(coverage: float, hint: str) -> str:
+    """The board's refusal of a fit from too few directions, as advice."""
+    turn = f"turn the board so that the field points along its {hint} axis" if hint != "-" else (
+        "turn the board through more directions"
+    )
+    return (
+        f"the board refused the fit: its samples cover {100 * coverage:.0f} % of the directions, "
+        f"it needs {100 * FAIR_COVERAGE:.0f} %; {turn}, then calibrate again"
+    )
 
 
 def fit_from_stop(reply: Reply) -> BoardFit:
@@ -133,7 +148,7 @@ def fit_from_stop(reply: Reply) -> BoardFit:
     n = parse_int(head.fields.get("n", "0"), head.text)
     fs = parse_int(head.fields.get("fs", "0"), head.text)
     if not reply.ok:
-        failed = _failed(reply.code, model, n, _fit_message(reply.code, reply.message))
+        failed = _failed(reply.code, model, n, _fit_message(reply.code, reply.message, head))
         return BoardFit(failed, fs, 0.0, False, None)
     residuals = {}
     if reply.lines("residuals"):
@@ -168,7 +183,7 @@ def fit_from_event(board: Board, event: Line, requested: str) -> BoardFit:
     if event.name != "done" or status != Status.OK.wire_name:
         reason = event.fields.get("reason", "")
         return BoardFit(
-            _failed(status, model, n, _fit_message(status, reason)), fs, 0.0, False, None
+            _failed(status, model, n, _fit_message(status, reason, event)), fs, 0.0, False, None
         )
     cal = active_cal(board)
     done = cal_fields(event)

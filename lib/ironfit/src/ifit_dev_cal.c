@@ -87,6 +87,7 @@ typedef struct {
   uint8_t good;      /* the fit succeeded and nothing went wrong after it */
   uint8_t host;      /* a host collection: only reported */
   uint8_t saved;     /* (a good sensor collection) stored by autosave */
+  uint8_t hint;      /* refused for its coverage: which way to turn (IFIT_ENG_HINT_*) */
 } report;
 #define X_MRES    "\x44"
 #define X_STATUS  "\x50"
@@ -98,14 +99,17 @@ typedef struct {
 #define X_GOOD    "\x56"
 #define X_HOST    "\x57"
 #define X_SAVED   "\x58"
+#define X_HINT    "\x59"
 typedef char ifit_dev_check_report[offsetof(report, mres) == 0x44 && offsetof(report, status) == 0x50 &&
-                                           offsetof(report, saved) == 0x58 ? 1 : -1];
+                                           offsetof(report, saved) == 0x58 &&
+                                           offsetof(report, hint) == 0x59 ? 1 : -1];
 
 /* Shared by both reports (F_SUB, ifit_dev_out.c's table): the numbers
  * after the status, and how a good result ends its line (" source=host",
  * " saved=yes seq=S", " saved=no"). */
 const char ifit_dev_sub_report[] IFIT_FLASH =
-    " model=" F_NAME R_MODEL N_MODEL " n=" F_U16 R_N F_IFZ X_STATUS F_SUB SUB_NUMBERS F_FI " fs=" F_U8 R_FS;
+    " model=" F_NAME R_MODEL N_MODEL " n=" F_U16 R_N F_IFZ X_STATUS F_SUB SUB_NUMBERS F_FI " fs=" F_U8 R_FS
+    F_IF X_HINT " hint=" F_NAME X_HINT N_HINT F_FI;
 const char ifit_dev_sub_tail[] IFIT_FLASH =
     F_IF X_HOST " source=host" F_FI F_IFZ X_HOST F_IF X_SAVED " saved=yes seq=" F_U16 R_SEQ F_FI
     F_IFZ X_SAVED " saved=no" F_FI F_FI;
@@ -158,6 +162,13 @@ static IFIT_NOINLINE void finish(ifit_device *dev, const ifit_result *res, uint8
   x.good = x.status == IFIT_OK;
   if (x.good && !x.host) {
     x.why = ifit_rec_validate(&x.rec);
+    if (x.why == IFIT_REC_OK && x.rec.coverage < IFIT_DEV_COV_MIN) {
+      /* too few directions to trust it: refused, with the way to turn */
+      ifit_eng_progress p;
+      ifit_engine_progress(&dev->eng, &p);
+      x.why = IFIT_REC_E_COVERAGE;
+      x.hint = p.hint;
+    }
     x.saved = dev->set.autosave;
     if (x.why == IFIT_REC_OK && x.saved) {
       x.eeprom = ifit_dev_save_verified(dev, &x.rec);

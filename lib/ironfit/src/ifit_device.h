@@ -48,6 +48,10 @@ extern "C" {
 
 #define IFIT_DEV_PROTO_VERSION 1
 #define IFIT_DEV_CHUNK 16  /* bytes per io->write call at most */
+/* A sensor collection whose fit covers less of the sphere (the engine's
+ * estimate, 0..1) is refused: `invalid_cal coverage` with a turn hint
+ * (docs/PROTOCOL.md, "Result of a solve"; docs/MODELS.md, "Coverage"). */
+#define IFIT_DEV_COV_MIN 0.5f
 
 /* Settings (docs/PROTOCOL.md, "Settings"), in the protocol's own units. */
 typedef struct {

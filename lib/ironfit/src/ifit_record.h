@@ -45,7 +45,9 @@ extern "C" {
 #define IFIT_REC_E_QUALITY     15  /* residual_rms or coverage outside 0..1 */
 #define IFIT_REC_E_FIT         16  /* from_result: the fit itself failed */
 #define IFIT_REC_E_WRITE       17  /* storage did not keep a written byte */
-#define IFIT_REC_STATUS_COUNT  18
+#define IFIT_REC_E_COVERAGE    18  /* not from validation: the device refuses a fit of a
+                                      sensor collection that saw too few directions */
+#define IFIT_REC_STATUS_COUNT  19
 typedef uint8_t ifit_rec_status;
 
 /* Short wire name ("ok", "crc", ...) and a one-line message. On AVR both are
