@@ -2,6 +2,7 @@
 // running coverage estimate, the turn hint, and a full calibration.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <string>
@@ -253,8 +254,9 @@ TEST(EngineCoverage, HintFollowsTheEmptySide) {
 
 TEST(EngineCoverage, AMovedCentreClearsTheBins) {
   // Fully covered around one centre, then the hard iron jumps (a magnet is
-  // added): once the estimate has moved past 1/8 of the radius the bins
-  // start over, so the coverage figure drops and rebuilds.
+  // added): once the estimate has moved past half the radius from where the
+  // bins were cleared they start over, so the coverage figure drops and
+  // rebuilds.
   ifit_engine e;
   ifit_engine_init(&e);
   ASSERT_EQ(ifit_engine_start(&e, IFIT_MODEL_SPHERE, 0, IFIT_ENG_SRC_HOST), IFIT_ENG_OK);
@@ -273,6 +275,117 @@ TEST(EngineCoverage, AMovedCentreClearsTheBins) {
   }
   EXPECT_LT(lowest, 0.5f);
   EXPECT_NE(e.anchor_c[0], old_anchor[0]);
+}
+
+// A board turned in one slow sweep: fwstack's Fibonacci spiral, the field
+// direction going from +z to -z in order, on fwstack's soft iron (semi-axes
+// 5200, 6100, 4700 counts) and hard iron: samples from..to-1 of `rows`, and
+// after each the progress figures.
+std::vector<ifit_eng_progress> sweep(ifit_engine *e, int rows, int from, int to) {
+  const double scale[3] = {5200.0, 6100.0, 4700.0}, offset[3] = {350.0, -820.0, 140.0};
+  const double golden = 3.14159265358979 * (3.0 - std::sqrt(5.0));
+  std::vector<ifit_eng_progress> out;
+  for (int i = from; i < to; i++) {
+    const double z = 1.0 - 2.0 * (i + 0.5) / rows, r = std::sqrt(1.0 - z * z);
+    const double u[3] = {r * std::cos(golden * i), r * std::sin(golden * i), z};
+    int16_t m[3];
+    for (int k = 0; k < 3; k++) m[k] = static_cast<int16_t>(std::lround(offset[k] + scale[k] * u[k]));
+    EXPECT_EQ(ifit_engine_add(e, m[0], m[1], m[2], 0), IFIT_ENG_OK);
+    ifit_eng_progress p;
+    ifit_engine_progress(e, &p);
+    out.push_back(p);
+  }
+  return out;
+}
+
+TEST(EngineCoverage, ASlowSweepKeepsItsBins) {
+  // While only the upper part of the ellipsoid is seen the sphere estimate
+  // lies well below its centre; as the sweep goes on it moves up by more
+  // than 1/8 of the radius (the binning centre follows) but never by half
+  // of it from where the bins were cleared: the bins are kept, the figure
+  // only grows and ends at every bin. (Clearing at each move of the binning
+  // centre left 0.17 to 0.44 of a whole sweep.)
+  for (const int rows : {400, 2000}) {
+    SCOPED_TRACE(rows);
+    ifit_engine e;
+    ifit_engine_init(&e);
+    ASSERT_EQ(ifit_engine_start(&e, IFIT_MODEL_FULL, 0, IFIT_ENG_SRC_HOST), IFIT_ENG_OK);
+    const int first_n = static_cast<int>(IFIT_ENG_ESTIMATE_EVERY);
+    auto p = sweep(&e, rows, 0, first_n);  // up to the first estimate
+    const int16_t first[3] = {e.clear_c[0], e.clear_c[1], e.clear_c[2]};
+    EXPECT_GT(std::abs(first[2] - 140), 1000);  // it is far off in z
+    const auto rest = sweep(&e, rows, first_n, rows);
+    p.insert(p.end(), rest.begin(), rest.end());
+    for (int k = 0; k < 3; k++) EXPECT_EQ(e.clear_c[k], first[k]);  // never cleared again
+    EXPECT_LE(std::abs(e.anchor_c[2] - 140), e.anchor_r / 8);  // the binning centre followed
+    for (size_t i = IFIT_ENG_ESTIMATE_EVERY; i < p.size(); i++) {
+      EXPECT_GE(p[i].coverage, p[i - 1].coverage) << i;
+    }
+    EXPECT_GE(p[rows * 4 / 5 - 1].coverage, 0.66f);  // 80 % of the sphere swept
+    EXPECT_EQ(p[rows - 1].coverage, 1.0f);
+    EXPECT_EQ(p[rows - 1].hint, IFIT_ENG_HINT_NONE);
+  }
+}
+
+TEST(EngineCoverage, AJumpInSmallStepsClearsTheBins) {
+  // A hard-iron jump of one radius: the estimate of the growing sums walks
+  // there, and the binning centre follows in steps of about 1/8 of the
+  // radius that keep the bins; once the walk from the clear point adds up
+  // past half the radius the bins start over.
+  ifit_engine e;
+  ifit_engine_init(&e);
+  ASSERT_EQ(ifit_engine_start(&e, IFIT_MODEL_SPHERE, 0, IFIT_ENG_SRC_HOST), IFIT_ENG_OK);
+  feed(&e, make_samples(make_truth(2000.0, 0.0, kCentre), 2000, 1.0, 11));
+  ifit_eng_progress p;
+  ifit_engine_progress(&e, &p);
+  ASSERT_EQ(p.coverage, 1.0f);
+  const int16_t cleared_at = e.clear_c[0];
+  const double moved[3] = {kCentre[0] + 2000.0, kCentre[1], kCentre[2]};
+  int16_t last = e.anchor_c[0];
+  int largest_step = 0, kept_moves = 0, clears = 0;
+  for (const Sample &s : make_samples(make_truth(2000.0, 0.0, moved), 6000, 1.0, 12)) {
+    const int16_t clear_before = e.clear_c[0];
+    ASSERT_EQ(ifit_engine_add(&e, s.x, s.y, s.z, 0), IFIT_ENG_OK);
+    if (e.anchor_c[0] != last) {
+      largest_step = std::max(largest_step, std::abs(e.anchor_c[0] - last));
+      if (e.clear_c[0] == clear_before) {
+        kept_moves++;
+        ifit_engine_progress(&e, &p);
+        EXPECT_EQ(p.coverage, 1.0f);  // the move kept the bins
+      } else {
+        clears++;
+      }
+      last = e.anchor_c[0];
+    }
+  }
+  EXPECT_LT(largest_step, 1000);  // no single move is half the radius
+  EXPECT_GE(kept_moves, 2);
+  EXPECT_GE(clears, 1);
+  EXPECT_GT(e.clear_c[0] - cleared_at, 1000);
+  ifit_engine_progress(&e, &p);
+  EXPECT_EQ(p.coverage, 1.0f);  // rebuilt around the new centre
+}
+
+TEST(EngineCoverage, ARadiusDriftClearsTheBins) {
+  // The same centre, the field twice as strong (a full-scale mix-up, a
+  // magnet close by): the estimate's radius grows past 1.5 times the one at
+  // the clear point, and the bins start over.
+  ifit_engine e;
+  ifit_engine_init(&e);
+  ASSERT_EQ(ifit_engine_start(&e, IFIT_MODEL_SPHERE, 0, IFIT_ENG_SRC_HOST), IFIT_ENG_OK);
+  feed(&e, make_samples(make_truth(2000.0, 0.0, kCentre), 2000, 1.0, 13));
+  ASSERT_NEAR(e.anchor_r, 2000, 20);
+  const auto after = make_samples(make_truth(4000.0, 0.0, kCentre), 6000, 1.0, 14);
+  float lowest = 1.0f;
+  for (const Sample &s : after) {
+    ASSERT_EQ(ifit_engine_add(&e, s.x, s.y, s.z, 0), IFIT_ENG_OK);
+    ifit_eng_progress p;
+    ifit_engine_progress(&e, &p);
+    lowest = std::min(lowest, p.coverage);
+  }
+  EXPECT_LT(lowest, 0.5f);
+  EXPECT_GT(e.anchor_r, 3000);
+  for (int i = 0; i < 3; i++) EXPECT_NEAR(e.clear_c[i], kCentre[i], 250.0);
 }
 
 TEST(EngineCoverage, SmallMovesKeepTheBins) {

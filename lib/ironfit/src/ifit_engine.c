@@ -57,46 +57,65 @@ static void reset(ifit_engine *e) {
 typedef char ifit_eng_check_reset[offsetof(ifit_engine, state) == 0 &&
                                           offsetof(ifit_engine, model) == 1 ? 1 : -1];
 
-/* The anchor from a successful estimate r of `model`, if r's centre (b,
- * counts) and radius (field) round into range; the bins restart when the
- * anchor moves: when the model changed, or the centre (in x-y only for a
- * planar anchor: both z are 0) or the radius moved by more than
- * 1/MOVE_DIV of the anchor's radius. In integers: d^2 > r^2 / 64 holds
- * exactly when d^2 > floor(r^2 / 64). */
+/* Whether centre c lies more than r / 2^shift from ref (counts). In
+ * integers: d^2 > r^2 / 4^shift holds exactly when d^2 > floor(r^2 /
+ * 4^shift). A difference of 32768 or more is past any limit (r < 65536,
+ * shift >= 1); below it three squares fit 32 bits. */
+static IFIT_NOINLINE uint8_t far_from(const int16_t ref[3], const int16_t c[3], uint16_t r,
+                                      uint8_t shift) {
+  uint32_t d2 = 0;
+  for (uint8_t i = 0; i < 3; i++) {
+    const uint16_t d = (uint16_t)(c[i] > ref[i] ? (uint16_t)c[i] - (uint16_t)ref[i]
+                                                : (uint16_t)ref[i] - (uint16_t)c[i]);
+    if (d & 0x8000u) {
+      return 1;
+    }
+    d2 += (uint32_t)d * d;
+  }
+  return d2 > (((uint32_t)r * r) >> (2u * shift));
+}
+
+/* A successful estimate r of `model`, if its centre (b, counts) and radius
+ * (field) round into range. The bins restart, and the estimate becomes the
+ * clear point (clear_c, anchor_r, anchor_model), when the model changed, or
+ * the centre (in x-y only for a planar anchor: both z are 0) or the radius
+ * has drifted more than 1/IFIT_ENG_CLEAR_DIV of anchor_r from the clear
+ * point: a drift that adds up over many small moves (a magnet added) clears
+ * them, the smaller wander of the estimate during a slow sweep does not.
+ * The centre the samples are binned against (anchor_c) follows the estimate
+ * more closely: whenever it is more than 1/IFIT_ENG_MOVE_DIV of anchor_r
+ * away. */
 static IFIT_NOINLINE void update_anchor(ifit_engine *e, const ifit_result *r, uint8_t model) {
   const float *v = r->b;  /* b[0..2], field: consecutive in ifit_result */
-  uint16_t u[4];  /* centre + 32768, radius */
+  uint16_t u[4];  /* centre (the bits of int16_t), radius */
   for (uint8_t i = 0; i < 4; i++) {
     const float x = i < 3 ? v[i] + 32768.0f : v[i];  /* -32768 < b < 32767, 1 <= field < 65535 */
     if (!(x > (i < 3 ? 0.0f : 0.99999994f) && x < 65535.0f)) {
       return;  /* keep the anchor: the next estimate may do better */
     }
-    u[i] = (uint16_t)(x + 0.5f);
+    u[i] = (uint16_t)((uint16_t)(x + 0.5f) ^ (i < 3 ? 0x8000u : 0u));
   }
   e->residual = r->residual_rms;
   if (model == IFIT_MODEL_PLANAR) {
-    u[2] = 32768u;  /* unobservable; binned as 0 */
+    u[2] = 0;  /* unobservable; binned as 0 */
   }
-  uint8_t moved = e->anchor_r == 0u || model != e->anchor_model;
-  const uint32_t limit2 = ((uint32_t)e->anchor_r * e->anchor_r) >> 6;  /* < 8192^2 */
-  uint32_t d2 = 0;
-  for (uint8_t i = 0; i < 4 && !moved; i++) {
-    const uint16_t at = i < 3 ? (uint16_t)((uint16_t)e->anchor_c[i] ^ 0x8000u) : e->anchor_r;
-    const uint16_t ad = (uint16_t)(u[i] > at ? u[i] - at : at - u[i]);
-    const uint32_t sq = (uint32_t)ad * ad;
-    /* past 8191 the square is beyond any limit2 (and could overflow the sum) */
-    moved = ad > 8191u || (i == 3 && (d2 > limit2 || sq > limit2));
-    d2 += sq;
+  const int16_t *const c = (const int16_t *)u;  /* signed and unsigned may alias */
+  const uint16_t ar = e->anchor_r;
+  const uint16_t dr = (uint16_t)(u[3] > ar ? u[3] - ar : ar - u[3]);
+  /* d > r / 2 holds exactly when d > floor(r / 2) for whole d */
+  const uint8_t clear = ar == 0u || model != e->anchor_model || dr > ar / IFIT_ENG_CLEAR_DIV ||
+                        far_from(e->clear_c, c, ar, 1);
+  if (clear || far_from(e->anchor_c, c, ar, 3)) {
+    memcpy(e->anchor_c, c, sizeof e->anchor_c);
   }
-  if (moved) {
-    ifit_cov_init(&e->cov);
-    for (uint8_t i = 0; i < 3; i++) {
-      e->anchor_c[i] = (int16_t)(u[i] ^ 0x8000u);
-    }
+  if (clear) {
+    memset(&e->cov, 0, sizeof e->cov);  /* what ifit_cov_init does */
+    memcpy(e->clear_c, c, sizeof e->clear_c);
     e->anchor_r = u[3];
     e->anchor_model = model;
   }
 }
+typedef char ifit_eng_check_div[IFIT_ENG_CLEAR_DIV == 1 << 1 && IFIT_ENG_MOVE_DIV == 1 << 3 ? 1 : -1];
 typedef char ifit_eng_check_field[offsetof(ifit_result, field) ==
                                           offsetof(ifit_result, b) + 3u * sizeof(float) ? 1 : -1];
 

@@ -29,17 +29,27 @@
  * relative to an "anchor": a running estimate of the centre (counts) and
  * radius. Every IFIT_ENG_ESTIMATE_EVERY samples taken, the engine fits the
  * sums so far (ifit_fit with `sphere`; `planar` for a planar collection, and
- * for `auto` when the sphere fit finds the data coplanar). The estimate
- * replaces the anchor only when it has moved: when the centre differs from
- * the anchor's by more than 1/IFIT_ENG_MOVE_DIV of the anchor's radius, or
- * the radius by more than that fraction. Then the bins are cleared and
- * binning starts over against the new anchor (directions binned against a
- * wrong centre would count the wrong bins). Small moves keep the anchor, so
- * the bins are never cleared by noise. Until the first estimate there is no
- * anchor and samples are counted in the sums only. The coverage figure is
- * therefore an estimate from the samples since the last anchor change; the
- * host's figure (bins of every calibrated sample after the fit) is the
- * reference.
+ * for `auto` when the sphere fit finds the data coplanar). Two points follow
+ * that estimate at different distances (both measured against the radius
+ * found at the last clear, anchor_r):
+ *   - the binning centre (anchor_c) moves to the estimate when the estimate
+ *     is more than 1/IFIT_ENG_MOVE_DIV of the radius away from it, so the
+ *     directions are binned about a centre that is nearly right;
+ *   - the bins are cleared (and binning starts over) only when the estimate
+ *     has drifted more than 1/IFIT_ENG_CLEAR_DIV of the radius from where it
+ *     was at the last clear (clear_c), or its radius has, or its model
+ *     (sphere or planar) changed. The drift is counted from the clear point,
+ *     not from the last move, so a hard-iron jump (a magnet added) that the
+ *     estimate of the growing sums reaches in many small steps still clears
+ *     the bins, while the smaller wander of the estimate during one slow
+ *     sweep of the board (it lies off while only part of the ellipsoid is
+ *     seen) keeps them. Noise never clears them.
+ * Until the first estimate there is no anchor and samples are counted in
+ * the sums only; the first estimate sets both points. The coverage figure is
+ * therefore an estimate from the samples since the last clear, binned
+ * about a centre within 1/IFIT_ENG_MOVE_DIV of the radius of the running
+ * estimate; the host's figure (bins of every calibrated sample after the
+ * fit) is the reference.
  *
  * The residual in the progress figures is the residual_rms of that same
  * running estimate (sphere or planar), not of the model being collected:
@@ -105,8 +115,10 @@ const char *ifit_engine_hint_name(uint8_t hint);
 
 /* Samples between two running estimates: at 50 Hz about 0.6 s. */
 #define IFIT_ENG_ESTIMATE_EVERY 32u
-/* The anchor moves (bins cleared) past 1/8 of its radius. */
-#define IFIT_ENG_MOVE_DIV 8
+/* The centre the samples are binned against follows the estimate past 1/8
+ * of the radius; the bins are cleared past 1/2 of it from the clear point. */
+#define IFIT_ENG_MOVE_DIV  8
+#define IFIT_ENG_CLEAR_DIV 2
 
 /* Fields are read-only for callers: change them only through the calls.
  * The small ones come first (cheap to reach on AVR), the sums last. */
@@ -118,7 +130,8 @@ typedef struct {
   uint8_t      anchor_model;  /* IFIT_MODEL_SPHERE or _PLANAR: how the anchor was found */
   uint16_t     target_n;   /* stop after this many samples; 0: until stop() */
   int16_t      anchor_c[3];/* centre the bins are relative to, counts */
-  uint16_t     anchor_r;   /* radius of the anchor, counts; 0: no anchor yet */
+  int16_t      clear_c[3]; /* centre of the estimate the bins were last cleared at, counts */
+  uint16_t     anchor_r;   /* radius of that estimate, counts; 0: no anchor yet */
   float        residual;   /* residual_rms of the latest estimate (after stop: of the
                               result); negative: none yet */
   ifit_cov     cov;        /* bins hit since the anchor was set */
