@@ -46,6 +46,10 @@ static uint8_t planar_coverage(const ifit_engine *e) {
           e->anchor_model == IFIT_MODEL_PLANAR);
 }
 
+/* The coverage (0 without an anchor) and the turn hint (ifit_engine.c's
+ * "progress and the turn hint"). */
+static IFIT_NOINLINE float scan_bins(const ifit_engine *e, uint8_t *hint);
+
 /* Everything but the state to init's values (start then sets its own):
  * empty sums and bins (what ifit_mom_init and ifit_cov_init do: all bytes
  * 0), no anchor, no residual; auto, sensor, no target. */
@@ -204,9 +208,8 @@ ifit_eng_status ifit_engine_add(ifit_engine *e, int16_t x, int16_t y, int16_t z,
 }
 
 static float coverage_of(const ifit_engine *e) {
-  return e->anchor_r == 0u ? 0.0f
-                           : ifit_cov_fraction(&e->cov, planar_coverage(e) ? IFIT_MODEL_PLANAR
-                                                                            : IFIT_MODEL_FULL);
+  uint8_t hint;
+  return scan_bins(e, &hint);
 }
 
 ifit_eng_status ifit_engine_stop(ifit_engine *e, ifit_result *out, void *work) {
@@ -242,19 +245,27 @@ static const uint8_t SECTOR_HINT[IFIT_COV_SECTORS] IFIT_FLASH = {  /* by sector 
   IFIT_ENG_HINT_NY, IFIT_ENG_HINT_NY, IFIT_ENG_HINT_NY, IFIT_ENG_HINT_PX,
 };
 
-static IFIT_NOINLINE uint8_t turn_hint(const ifit_engine *e) {
+/* The fraction of bins hit (planar: of the sectors with a bin hit in any
+ * band), as ifit_cov_fraction() gives it, and in *hint the direction with
+ * the most empty bins (the first on a tie; none when every bin is hit). */
+static IFIT_NOINLINE float scan_bins(const ifit_engine *e, uint8_t *hint) {
+  *hint = IFIT_ENG_HINT_NONE;
   if (e->anchor_r == 0u) {
-    return IFIT_ENG_HINT_NONE;
+    return 0.0f;
   }
   const uint8_t planar = planar_coverage(e);
+  const uint8_t bins = planar ? IFIT_COV_SECTORS : IFIT_COV_BINS;
   uint8_t count[IFIT_ENG_HINT_NZ + 1];  /* empty bins per direction; [0] unused */
   memset(count, 0, sizeof count);
-  for (uint8_t bin = 0; bin < (planar ? IFIT_COV_SECTORS : IFIT_COV_BINS); bin++) {
+  uint8_t hits = 0;
+  for (uint8_t bin = 0; bin < bins; bin++) {
     uint8_t hit = 0;
-    for (uint8_t b = bin; b < IFIT_COV_BINS; b = (uint8_t)(b + (planar ? IFIT_COV_SECTORS : IFIT_COV_BINS))) {
+    for (uint8_t b = bin; b < IFIT_COV_BINS; b = (uint8_t)(b + bins)) {
       hit |= (uint8_t)(e->cov.bits[b >> 3] >> (b & 7u));  /* planar: the sector in any band */
     }
-    if (!(hit & 1u)) {
+    if (hit & 1u) {
+      hits++;
+    } else {
       /* the bottom band, the top band (planar: bins 0..11 are the sectors) or
        * the sector's axis */
       const uint8_t sector = (uint8_t)(bin % IFIT_COV_SECTORS);
@@ -263,13 +274,12 @@ static IFIT_NOINLINE uint8_t turn_hint(const ifit_engine *e) {
                                                        : ifit_flash_u8(&SECTOR_HINT[sector])]++;
     }
   }
-  uint8_t best = IFIT_ENG_HINT_NONE;  /* the most empty bins; the first on a tie */
   for (uint8_t d = IFIT_ENG_HINT_PX; d <= IFIT_ENG_HINT_NZ; d++) {
-    if (count[d] > count[best]) {
-      best = d;
+    if (count[d] > count[*hint]) {
+      *hint = d;
     }
   }
-  return best;
+  return (float)hits / (float)bins;
 }
 
 void ifit_engine_progress(const ifit_engine *e, ifit_eng_progress *out) {
@@ -282,9 +292,8 @@ void ifit_engine_progress(const ifit_engine *e, ifit_eng_progress *out) {
     return;
   }
   out->n = e->mom.n;
-  out->coverage = coverage_of(e);
+  out->coverage = scan_bins(e, &out->hint);
   out->residual = e->residual;
-  out->hint = turn_hint(e);
   out->state = e->state;
   out->model = e->result_model;
 }
