@@ -271,3 +271,27 @@ def test_calibrate_refuses_too_little_coverage_and_says_which_way_to_turn(cli, t
         assert info["cal_active"]["model"] == "identity" and info["cal_stored"] is None
     finally:
         hb.stop()
+
+
+def test_calibrate_accepts_a_slow_sweep(cli, tmp_path):
+    # The board turned in one slow pass, the field going from +z to -z in its axes (make
+    # stack-report's spiral, fwstack's soft and hard iron): its running estimate lies off
+    # while the lower half is unseen, but the bins are kept and the fit is used.
+    golden = np.pi * (3.0 - np.sqrt(5.0))
+    i = np.arange(400)
+    z = 1.0 - 2.0 * (i + 0.5) / 400
+    r = np.sqrt(1.0 - z * z)
+    u = np.stack([r * np.cos(golden * i), r * np.sin(golden * i), z], axis=1)
+    mag = np.round(np.array([350.0, -820.0, 140.0]) + u * np.array([5200.0, 6100.0, 4700.0]))
+    sweep = tmp_path / "sweep.csv"
+    sweep.write_text(
+        "mx,my,mz,ax,ay,az\n" + "".join(f"{x:.0f},{y:.0f},{w:.0f},0,0,16384\n" for x, y, w in mag)
+    )
+    hb = HostBoard(tmp_path, sweep).start()
+    try:
+        run = cli("calibrate", "--port", hb.port, "--samples", "400", "--model", "full", "--json")
+        assert run.code == 0, run.err
+        d = run.json()
+        assert d["status"] == "ok" and d["coverage"] >= 0.5, d
+    finally:
+        hb.stop()

@@ -320,6 +320,33 @@ TEST(DeviceCalibration, TooLittleCoverageIsRefusedWithTheWayToTurn) {
   EXPECT_EQ(fields(find_line(good, "* result ")).count("hint"), 0u);
 }
 
+TEST(DeviceCalibration, ASlowSweepIsAccepted) {
+  // make stack-report's calibration: fwstack's spiral of 400 directions in
+  // order from +z to -z (a board turned in one slow pass) on its soft and
+  // hard iron, the first 300 of them (z down to -0.5). The running estimate
+  // lies off while the lower part is unseen, yet the bins are kept: the fit
+  // ends by itself and is used.
+  Board b;
+  b.take();
+  ASSERT_EQ(last(b.cmd("config progress 0")), "ok progress=0");
+  const double scale[3] = {5200.0, 6100.0, 4700.0}, offset[3] = {350.0, -820.0, 140.0};
+  const double golden = 3.14159265358979 * (3.0 - std::sqrt(5.0));
+  std::vector<Sample> v;
+  for (int i = 0; i < 300; i++) {
+    const double z = 1.0 - 2.0 * (i + 0.5) / 400, r = std::sqrt(1.0 - z * z);
+    const double u[3] = {r * std::cos(golden * i), r * std::sin(golden * i), z};
+    int16_t m[3];
+    for (int k = 0; k < 3; k++) m[k] = static_cast<int16_t>(std::lround(offset[k] + scale[k] * u[k]));
+    v.push_back({m[0], m[1], m[2]});
+  }
+  ASSERT_EQ(last(b.cmd("cal start full 300")).rfind("ok", 0), 0u);
+  const auto event = sense_all(b, v);
+  ASSERT_EQ(event.size(), 1u);
+  EXPECT_EQ(event[0].rfind("! cal done status=ok model=full n=300 ", 0), 0u) << event[0];
+  EXPECT_GE(std::stod(fields(event[0]).at("cov")), IFIT_DEV_COV_MIN);
+  EXPECT_EQ(fields(b.cmd("cal get")[0]).at("model"), "full");
+}
+
 TEST(DeviceCalibration, SensorSamplesSkipSaturationAndFinishByThemselves) {
   Board b;
   b.take();
