@@ -105,12 +105,14 @@ def test_calibrate_save_and_the_eeprom_keeps_it(cli, board):
 
 
 def test_calibrate_until_ctrl_c(tmp_path, board):
+    # 5 s at 50 Hz: enough samples for the board to see half of the directions (about 100
+    # of the random ones; it refuses less, docs/MODELS.md "When the board refuses")
     proc = start_cli("calibrate", "--port", board.port, "--samples", "0", "--json", cwd=tmp_path)
     started = time.monotonic()
-    code, out, err = interrupt(proc, lambda: time.monotonic() - started > 2.5)
+    code, out, err = interrupt(proc, lambda: time.monotonic() - started > 5.0)
     assert code == 0, err
     d = json.loads(out)
-    assert d["status"] == "ok" and d["n"] >= 40 and d["branch"] in ("lg", "frobenius")
+    assert d["status"] == "ok" and d["n"] >= 150 and d["branch"] in ("lg", "frobenius")
     assert d["reason"] in ("bic", "coplanar") and set(d["model_residuals"]) == {
         "sphere",
         "axis",
