@@ -93,6 +93,7 @@ class Engine(ctypes.Structure):
         ("anchor_model", ctypes.c_uint8),
         ("target_n", ctypes.c_uint16),
         ("anchor_c", ctypes.c_int16 * 3),
+        ("clear_c", ctypes.c_int16 * 3),
         ("anchor_r", ctypes.c_uint16),
         ("gated", ctypes.c_uint16),
         ("residual", ctypes.c_float),

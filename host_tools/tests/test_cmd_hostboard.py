@@ -8,6 +8,7 @@ code on a pty with a CSV-fed sensor (real time, 50 Hz) and an EEPROM file;
 from __future__ import annotations
 
 import json
+import re
 import select
 import signal
 import subprocess
@@ -104,12 +105,14 @@ def test_calibrate_save_and_the_eeprom_keeps_it(cli, board):
 
 
 def test_calibrate_until_ctrl_c(tmp_path, board):
+    # 5 s at 50 Hz: enough samples for the board to see half of the directions (about 100
+    # of the random ones; it refuses less, docs/MODELS.md "When the board refuses")
     proc = start_cli("calibrate", "--port", board.port, "--samples", "0", "--json", cwd=tmp_path)
     started = time.monotonic()
-    code, out, err = interrupt(proc, lambda: time.monotonic() - started > 2.5)
+    code, out, err = interrupt(proc, lambda: time.monotonic() - started > 5.0)
     assert code == 0, err
     d = json.loads(out)
-    assert d["status"] == "ok" and d["n"] >= 40 and d["branch"] in ("lg", "frobenius")
+    assert d["status"] == "ok" and d["n"] >= 150 and d["branch"] in ("lg", "frobenius")
     assert d["reason"] in ("bic", "coplanar") and set(d["model_residuals"]) == {
         "sphere",
         "axis",
@@ -253,5 +256,46 @@ def test_motioncal_without_a_sensor_says_so(cli, tmp_path):
     try:
         run = cli("motioncal", "--port", hb.port)
         assert run.code == 1 and "sensor" in run.err
+    finally:
+        hb.stop()
+
+
+def test_calibrate_refuses_too_little_coverage_and_says_which_way_to_turn(cli, tmp_path):
+    band = tmp_path / "band.csv"  # tilts of +-30 degrees only: under half of the directions
+    synth.write(synth.generate(synth.SynthOptions(n=1000, seed=5, coverage="band")), band)
+    hb = HostBoard(tmp_path, band).start()
+    try:
+        run = cli("calibrate", "--port", hb.port, "--samples", "600", "--json")
+        assert run.code == 1, run.err
+        d = run.json()
+        assert d["status"] == "invalid_cal" and d["saved"] is False
+        assert "cover" in d["message"] and "it needs 50 %" in d["message"]
+        assert re.search(r"field points along its [+-][xyz] axis", d["message"]), d["message"]
+        info = cli("info", "--port", hb.port, "--json").json()
+        assert info["cal_active"]["model"] == "identity" and info["cal_stored"] is None
+    finally:
+        hb.stop()
+
+
+def test_calibrate_accepts_a_slow_sweep(cli, tmp_path):
+    # The board turned in one slow pass, the field going from +z to -z in its axes (make
+    # stack-report's spiral, fwstack's soft and hard iron): its running estimate lies off
+    # while the lower half is unseen, but the bins are kept and the fit is used.
+    golden = np.pi * (3.0 - np.sqrt(5.0))
+    i = np.arange(400)
+    z = 1.0 - 2.0 * (i + 0.5) / 400
+    r = np.sqrt(1.0 - z * z)
+    u = np.stack([r * np.cos(golden * i), r * np.sin(golden * i), z], axis=1)
+    mag = np.round(np.array([350.0, -820.0, 140.0]) + u * np.array([5200.0, 6100.0, 4700.0]))
+    sweep = tmp_path / "sweep.csv"
+    sweep.write_text(
+        "mx,my,mz,ax,ay,az\n" + "".join(f"{x:.0f},{y:.0f},{w:.0f},0,0,16384\n" for x, y, w in mag)
+    )
+    hb = HostBoard(tmp_path, sweep).start()
+    try:
+        run = cli("calibrate", "--port", hb.port, "--samples", "400", "--model", "full", "--json")
+        assert run.code == 0, run.err
+        d = run.json()
+        assert d["status"] == "ok" and d["coverage"] >= 0.5, d
     finally:
         hb.stop()
