@@ -300,9 +300,9 @@ std::vector<ifit_eng_progress> sweep(ifit_engine *e, int rows, int from, int to)
 
 TEST(EngineCoverage, ASlowSweepKeepsItsBins) {
   // While only the upper part of the ellipsoid is seen the sphere estimate
-  // lies well below its centre; as the sweep goes on it moves up by more
-  // than 1/8 of the radius (the binning centre follows) but never by half
-  // of it from where the bins were cleared: the bins are kept, the figure
+  // lies well below its centre (by about 0.3 of the radius); as the sweep
+  // goes on it moves up, each move of the binning centre coming with new
+  // directions, so the drift point follows it: the bins are kept, the figure
   // only grows and ends at every bin. (Clearing at each move of the binning
   // centre left 0.17 to 0.44 of a whole sweep.)
   for (const int rows : {400, 2000}) {
@@ -312,12 +312,11 @@ TEST(EngineCoverage, ASlowSweepKeepsItsBins) {
     ASSERT_EQ(ifit_engine_start(&e, IFIT_MODEL_FULL, 0, IFIT_ENG_SRC_HOST), IFIT_ENG_OK);
     const int first_n = static_cast<int>(IFIT_ENG_ESTIMATE_EVERY);
     auto p = sweep(&e, rows, 0, first_n);  // up to the first estimate
-    const int16_t first[3] = {e.clear_c[0], e.clear_c[1], e.clear_c[2]};
-    EXPECT_GT(std::abs(first[2] - 140), 1000);  // it is far off in z
+    EXPECT_GT(std::abs(e.anchor_c[2] - 140), 1000);  // it is far off in z
     const auto rest = sweep(&e, rows, first_n, rows);
     p.insert(p.end(), rest.begin(), rest.end());
-    for (int k = 0; k < 3; k++) EXPECT_EQ(e.clear_c[k], first[k]);  // never cleared again
     EXPECT_LE(std::abs(e.anchor_c[2] - 140), e.anchor_r / 8);  // the binning centre followed
+    for (int k = 0; k < 3; k++) EXPECT_EQ(e.drift_c[k], e.anchor_c[k]);  // and so did the drift point
     for (size_t i = IFIT_ENG_ESTIMATE_EVERY; i < p.size(); i++) {
       EXPECT_GE(p[i].coverage, p[i - 1].coverage) << i;
     }
@@ -327,10 +326,44 @@ TEST(EngineCoverage, ASlowSweepKeepsItsBins) {
   }
 }
 
+TEST(EngineCoverage, ASweepWhoseFirstEstimateIsFarOffKeepsItsBins) {
+  // The board tipped over about y while it turns about x (a turn every 20
+  // samples, the field going from +x to -x over 1000), soft iron 6100, 4700,
+  // 5200 counts: the first estimate, from a ring near +x, is 2100 counts off
+  // with a radius of 4000 (5300 true). The estimate walks more than half that
+  // radius, but always with new directions: no clear, every bin at the end.
+  // (Counting the drift from the first estimate cleared the bins near the end:
+  // 0.06.)
+  ifit_engine e;
+  ifit_engine_init(&e);
+  ASSERT_EQ(ifit_engine_start(&e, IFIT_MODEL_FULL, 0, IFIT_ENG_SRC_SENSOR), IFIT_ENG_OK);
+  const double scale[3] = {6100.0, 4700.0, 5200.0}, offset[3] = {350.0, -820.0, 140.0};
+  float prev = 0.0f;
+  for (int i = 0; i < 1000; i++) {
+    const double x = 1.0 - 2.0 * (i + 0.5) / 1000, r = std::sqrt(1.0 - x * x);
+    const double a = 2.0 * 3.14159265358979 * i / 20;
+    const double u[3] = {x, r * std::cos(a), r * std::sin(a)};
+    int16_t m[3];
+    for (int k = 0; k < 3; k++) m[k] = static_cast<int16_t>(std::lround(offset[k] + scale[k] * u[k]));
+    ASSERT_EQ(ifit_engine_add(&e, m[0], m[1], m[2], 0), IFIT_ENG_OK);
+    ifit_eng_progress p;
+    ifit_engine_progress(&e, &p);
+    EXPECT_GE(p.coverage, prev) << i;
+    prev = p.coverage;
+    if (i == static_cast<int>(IFIT_ENG_ESTIMATE_EVERY) - 1) {
+      EXPECT_GT(std::abs(e.anchor_c[0] - 350), 1500);
+      EXPECT_LT(e.anchor_r, 4500);
+    }
+  }
+  EXPECT_EQ(prev, 1.0f);
+  EXPECT_LT(std::abs(e.anchor_c[0] - 350), 700);
+}
+
 TEST(EngineCoverage, AJumpInSmallStepsClearsTheBins) {
-  // A hard-iron jump of one radius: the estimate of the growing sums walks
-  // there, and the binning centre follows in steps of about 1/8 of the
-  // radius that keep the bins; once the walk from the clear point adds up
+  // A hard-iron jump of one radius once every bin is hit: the estimate of
+  // the growing sums walks there, and the binning centre follows in steps of
+  // about 1/8 of the radius that keep the bins. No new directions come with
+  // those steps, so the drift point stays; once the walk from it adds up
   // past half the radius the bins start over.
   ifit_engine e;
   ifit_engine_init(&e);
@@ -339,37 +372,34 @@ TEST(EngineCoverage, AJumpInSmallStepsClearsTheBins) {
   ifit_eng_progress p;
   ifit_engine_progress(&e, &p);
   ASSERT_EQ(p.coverage, 1.0f);
-  const int16_t cleared_at = e.clear_c[0];
+  const int16_t start = e.anchor_c[0];
   const double moved[3] = {kCentre[0] + 2000.0, kCentre[1], kCentre[2]};
   int16_t last = e.anchor_c[0];
   int largest_step = 0, kept_moves = 0, clears = 0;
-  for (const Sample &s : make_samples(make_truth(2000.0, 0.0, moved), 6000, 1.0, 12)) {
-    const int16_t clear_before = e.clear_c[0];
+  float prev = p.coverage;
+  for (const Sample &s : make_samples(make_truth(2000.0, 0.0, moved), 10000, 1.0, 12)) {
     ASSERT_EQ(ifit_engine_add(&e, s.x, s.y, s.z, 0), IFIT_ENG_OK);
-    if (e.anchor_c[0] != last) {
-      largest_step = std::max(largest_step, std::abs(e.anchor_c[0] - last));
-      if (e.clear_c[0] == clear_before) {
-        kept_moves++;
-        ifit_engine_progress(&e, &p);
-        EXPECT_EQ(p.coverage, 1.0f);  // the move kept the bins
-      } else {
-        clears++;
-      }
-      last = e.anchor_c[0];
+    ifit_engine_progress(&e, &p);
+    if (p.coverage < prev) {
+      clears++;
+    } else if (e.anchor_c[0] != last && clears == 0) {
+      kept_moves++;  // a move that kept the bins
     }
+    largest_step = std::max(largest_step, std::abs(e.anchor_c[0] - last));
+    last = e.anchor_c[0];
+    prev = p.coverage;
   }
   EXPECT_LT(largest_step, 1000);  // no single move is half the radius
   EXPECT_GE(kept_moves, 2);
-  EXPECT_GE(clears, 1);
-  EXPECT_GT(e.clear_c[0] - cleared_at, 1000);
-  ifit_engine_progress(&e, &p);
+  EXPECT_EQ(clears, 1);
+  EXPECT_GT(e.drift_c[0] - start, 1000);
   EXPECT_EQ(p.coverage, 1.0f);  // rebuilt around the new centre
 }
 
 TEST(EngineCoverage, ARadiusDriftClearsTheBins) {
   // The same centre, the field twice as strong (a full-scale mix-up, a
   // magnet close by): the estimate's radius grows past 1.5 times the one at
-  // the clear point, and the bins start over.
+  // the drift point, and the bins start over.
   ifit_engine e;
   ifit_engine_init(&e);
   ASSERT_EQ(ifit_engine_start(&e, IFIT_MODEL_SPHERE, 0, IFIT_ENG_SRC_HOST), IFIT_ENG_OK);
@@ -385,7 +415,7 @@ TEST(EngineCoverage, ARadiusDriftClearsTheBins) {
   }
   EXPECT_LT(lowest, 0.5f);
   EXPECT_GT(e.anchor_r, 3000);
-  for (int i = 0; i < 3; i++) EXPECT_NEAR(e.clear_c[i], kCentre[i], 250.0);
+  for (int i = 0; i < 3; i++) EXPECT_NEAR(e.drift_c[i], kCentre[i], 250.0);
 }
 
 TEST(EngineCoverage, SmallMovesKeepTheBins) {

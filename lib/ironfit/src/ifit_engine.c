@@ -46,9 +46,15 @@ static uint8_t planar_coverage(const ifit_engine *e) {
           e->anchor_model == IFIT_MODEL_PLANAR);
 }
 
-/* The coverage (0 without an anchor) and the turn hint (ifit_engine.c's
- * "progress and the turn hint"). */
-static IFIT_NOINLINE float scan_bins(const ifit_engine *e, uint8_t *hint);
+/* Bins hit (0 without an anchor) and the turn hint ("progress and the turn
+ * hint" below). */
+static IFIT_NOINLINE uint8_t scan_bins(const ifit_engine *e, uint8_t *hint);
+
+/* The coverage figure (ifit_cov_fraction's): of the bins, of the sectors when planar. */
+static IFIT_NOINLINE float fraction_of(const ifit_engine *e, uint8_t *hint) {
+  const uint8_t hits = scan_bins(e, hint);
+  return (float)hits / (planar_coverage(e) ? (float)IFIT_COV_SECTORS : (float)IFIT_COV_BINS);
+}
 
 /* Everything but the state to init's values (start then sets its own):
  * empty sums and bins (what ifit_mom_init and ifit_cov_init do: all bytes
@@ -80,15 +86,15 @@ static IFIT_NOINLINE uint8_t far_from(const int16_t ref[3], const int16_t c[3], 
 }
 
 /* A successful estimate r of `model`, if its centre (b, counts) and radius
- * (field) round into range. The bins restart, and the estimate becomes the
- * clear point (clear_c, anchor_r, anchor_model), when the model changed, or
+ * (field) round into range. The bins restart when the model changed, or
  * the centre (in x-y only for a planar anchor: both z are 0) or the radius
- * has drifted more than 1/IFIT_ENG_CLEAR_DIV of anchor_r from the clear
- * point: a drift that adds up over many small moves (a magnet added) clears
- * them, the smaller wander of the estimate during a slow sweep does not.
- * The centre the samples are binned against (anchor_c) follows the estimate
- * more closely: whenever it is more than 1/IFIT_ENG_MOVE_DIV of anchor_r
- * away. */
+ * has drifted more than 1/IFIT_ENG_CLEAR_DIV of anchor_r from the drift
+ * point (drift_c, anchor_r). The centre the samples are binned against
+ * (anchor_c) follows the estimate more closely: whenever it is more than
+ * 1/IFIT_ENG_MOVE_DIV of anchor_r away. When it moves and the bins have
+ * grown since the drift point was set, the estimate becomes the drift point:
+ * its drift so far came with new directions (the estimate learning during
+ * a sweep); drift without new directions (a magnet added) adds up. */
 static IFIT_NOINLINE void update_anchor(ifit_engine *e, const ifit_result *r, uint8_t model) {
   const float *v = r->b;  /* b[0..2], field: consecutive in ifit_result */
   uint16_t u[4];  /* centre (the bits of int16_t), radius */
@@ -108,15 +114,20 @@ static IFIT_NOINLINE void update_anchor(ifit_engine *e, const ifit_result *r, ui
   const uint16_t dr = (uint16_t)(u[3] > ar ? u[3] - ar : ar - u[3]);
   /* d > r / 2 holds exactly when d > floor(r / 2) for whole d */
   const uint8_t clear = ar == 0u || model != e->anchor_model || dr > ar / IFIT_ENG_CLEAR_DIV ||
-                        far_from(e->clear_c, c, ar, 1);
-  if (clear || far_from(e->anchor_c, c, ar, 3)) {
-    memcpy(e->anchor_c, c, sizeof e->anchor_c);
-  }
+                        far_from(e->drift_c, c, ar, 1);
   if (clear) {
     memset(&e->cov, 0, sizeof e->cov);  /* what ifit_cov_init does */
-    memcpy(e->clear_c, c, sizeof e->clear_c);
-    e->anchor_r = u[3];
     e->anchor_model = model;
+  }
+  if (clear || far_from(e->anchor_c, c, ar, 3)) {
+    memcpy(e->anchor_c, c, sizeof e->anchor_c);
+    uint8_t hint;
+    const uint8_t hits = scan_bins(e, &hint);  /* 0 after a clear */
+    if (clear || hits > e->drift_hits) {
+      memcpy(e->drift_c, c, sizeof e->drift_c);
+      e->drift_hits = hits;
+      e->anchor_r = u[3];
+    }
   }
 }
 typedef char ifit_eng_check_div[IFIT_ENG_CLEAR_DIV == 1 << 1 && IFIT_ENG_MOVE_DIV == 1 << 3 ? 1 : -1];
@@ -209,7 +220,7 @@ ifit_eng_status ifit_engine_add(ifit_engine *e, int16_t x, int16_t y, int16_t z,
 
 static float coverage_of(const ifit_engine *e) {
   uint8_t hint;
-  return scan_bins(e, &hint);
+  return fraction_of(e, &hint);
 }
 
 ifit_eng_status ifit_engine_stop(ifit_engine *e, ifit_result *out, void *work) {
@@ -245,13 +256,13 @@ static const uint8_t SECTOR_HINT[IFIT_COV_SECTORS] IFIT_FLASH = {  /* by sector 
   IFIT_ENG_HINT_NY, IFIT_ENG_HINT_NY, IFIT_ENG_HINT_NY, IFIT_ENG_HINT_PX,
 };
 
-/* The fraction of bins hit (planar: of the sectors with a bin hit in any
- * band), as ifit_cov_fraction() gives it, and in *hint the direction with
- * the most empty bins (the first on a tie; none when every bin is hit). */
-static IFIT_NOINLINE float scan_bins(const ifit_engine *e, uint8_t *hint) {
+/* The bins hit (planar: the sectors with a bin hit in any band), and in
+ * *hint the direction with the most empty bins (the first on a tie; none
+ * when every bin is hit). */
+static IFIT_NOINLINE uint8_t scan_bins(const ifit_engine *e, uint8_t *hint) {
   *hint = IFIT_ENG_HINT_NONE;
   if (e->anchor_r == 0u) {
-    return 0.0f;
+    return 0;
   }
   const uint8_t planar = planar_coverage(e);
   const uint8_t bins = planar ? IFIT_COV_SECTORS : IFIT_COV_BINS;
@@ -279,7 +290,7 @@ static IFIT_NOINLINE float scan_bins(const ifit_engine *e, uint8_t *hint) {
       *hint = d;
     }
   }
-  return (float)hits / (float)bins;
+  return hits;
 }
 
 void ifit_engine_progress(const ifit_engine *e, ifit_eng_progress *out) {
@@ -292,7 +303,7 @@ void ifit_engine_progress(const ifit_engine *e, ifit_eng_progress *out) {
     return;
   }
   out->n = e->mom.n;
-  out->coverage = scan_bins(e, &out->hint);
+  out->coverage = fraction_of(e, &out->hint);
   out->residual = e->residual;
   out->state = e->state;
   out->model = e->result_model;

@@ -30,20 +30,21 @@
  * radius. Every IFIT_ENG_ESTIMATE_EVERY samples taken, the engine fits the
  * sums so far (ifit_fit with `sphere`; `planar` for a planar collection, and
  * for `auto` when the sphere fit finds the data coplanar). Two points follow
- * that estimate at different distances (both measured against the radius
- * found at the last clear, anchor_r):
+ * that estimate (distances are measured against anchor_r, the radius at the
+ * drift point):
  *   - the binning centre (anchor_c) moves to the estimate when the estimate
  *     is more than 1/IFIT_ENG_MOVE_DIV of the radius away from it, so the
  *     directions are binned about a centre that is nearly right;
- *   - the bins are cleared (and binning starts over) only when the estimate
- *     has drifted more than 1/IFIT_ENG_CLEAR_DIV of the radius from where it
- *     was at the last clear (clear_c), or its radius has, or its model
- *     (sphere or planar) changed. The drift is counted from the clear point,
- *     not from the last move, so a hard-iron jump (a magnet added) that the
- *     estimate of the growing sums reaches in many small steps still clears
- *     the bins, while the smaller wander of the estimate during one slow
- *     sweep of the board (it lies off while only part of the ellipsoid is
- *     seen) keeps them. Noise never clears them.
+ *   - the drift point (drift_c, anchor_r) moves with it only when the bins
+ *     have grown since the drift point was set: then the estimate moved
+ *     because new directions came in (it lies off while only part of the
+ *     ellipsoid is seen, and walks as the sweep goes on).
+ * The bins are cleared (and binning starts over) only when the estimate has
+ * drifted more than 1/IFIT_ENG_CLEAR_DIV of the radius from the drift point,
+ * in its centre or its radius, or its model (sphere or planar) changed. So a
+ * hard-iron jump (a magnet added), which the estimate of the growing sums
+ * reaches in many small steps that bring no new directions, clears the
+ * bins, while one slow sweep of the board, and noise, keep them.
  * Until the first estimate there is no anchor and samples are counted in
  * the sums only; the first estimate sets both points. The coverage figure is
  * therefore an estimate from the samples since the last clear, binned
@@ -116,7 +117,7 @@ const char *ifit_engine_hint_name(uint8_t hint);
 /* Samples between two running estimates: at 50 Hz about 0.6 s. */
 #define IFIT_ENG_ESTIMATE_EVERY 32u
 /* The centre the samples are binned against follows the estimate past 1/8
- * of the radius; the bins are cleared past 1/2 of it from the clear point. */
+ * of the radius; the bins are cleared past 1/2 of it from the drift point. */
 #define IFIT_ENG_MOVE_DIV  8
 #define IFIT_ENG_CLEAR_DIV 2
 
@@ -128,10 +129,11 @@ typedef struct {
   uint8_t      source;     /* IFIT_ENG_SRC_* */
   uint8_t      result_model;  /* model the last stop() used (its requested one on error) */
   uint8_t      anchor_model;  /* IFIT_MODEL_SPHERE or _PLANAR: how the anchor was found */
+  uint8_t      drift_hits; /* bins hit when drift_c was set */
   uint16_t     target_n;   /* stop after this many samples; 0: until stop() */
   int16_t      anchor_c[3];/* centre the bins are relative to, counts */
-  int16_t      clear_c[3]; /* centre of the estimate the bins were last cleared at, counts */
-  uint16_t     anchor_r;   /* radius of that estimate, counts; 0: no anchor yet */
+  int16_t      drift_c[3]; /* the drift point: the centre the drift is measured from, counts */
+  uint16_t     anchor_r;   /* the radius at the drift point, counts; 0: no anchor yet */
   float        residual;   /* residual_rms of the latest estimate (after stop: of the
                               result); negative: none yet */
   ifit_cov     cov;        /* bins hit since the anchor was set */
