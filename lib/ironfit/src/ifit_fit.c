@@ -43,7 +43,7 @@ static const uint8_t COV_SUMS[IFIT_PK_SIZE(3)][3] IFIT_FLASH = {
     {4, 1, 1}, {5, 1, 2}, {7, 2, 2}, {6, 1, 3}, {8, 2, 3}, {9, 3, 3}};
 
 /* The centred second moments xx + yy (+ zz for dim 3), sums 4, 7, 9. */
-IFIT_NOINLINE static float squares(const float *mu, uint8_t dim) {
+IFIT_NEAR_FP IFIT_NOINLINE static float squares(const float *mu, uint8_t dim) {
   return mu[4] + mu[7] + (dim == 3 ? mu[9] : 0.0f);
 }
 

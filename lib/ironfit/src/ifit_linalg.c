@@ -27,7 +27,7 @@ uint8_t ifit_finite(const float *x, uint8_t n) {
   return 1;
 }
 
-IFIT_NOINLINE uint8_t ifit_positive(float x) {
+IFIT_NEAR_FP IFIT_NOINLINE uint8_t ifit_positive(float x) {
   return x > 0.0f;
 }
 
@@ -48,7 +48,7 @@ IFIT_NOINLINE uint8_t ifit_pk(uint8_t i, uint8_t j) {
   return i >= j ? IFIT_PK(i, j) : IFIT_PK(j, i);
 }
 
-float ifit_dot(const float *a, const float *b, uint8_t n) {
+IFIT_NEAR_FP float ifit_dot(const float *a, const float *b, uint8_t n) {
   float s = 0.0f;
   while (n--) {
     s += *a++ * *b++;
@@ -56,7 +56,7 @@ float ifit_dot(const float *a, const float *b, uint8_t n) {
   return s;
 }
 
-IFIT_NOINLINE void ifit_axpy(float *y, const float *x, float a, uint8_t n) {
+IFIT_NEAR_FP IFIT_NOINLINE void ifit_axpy(float *y, const float *x, float a, uint8_t n) {
   IFIT_SAVES("r12", "r13", "r17");
   while (n--) {
     *y++ += a * *x++;
@@ -64,7 +64,7 @@ IFIT_NOINLINE void ifit_axpy(float *y, const float *x, float a, uint8_t n) {
 }
 
 
-uint8_t ifit_chol_cols(float *a, uint8_t n, uint8_t from, uint8_t to) {
+IFIT_NEAR_FP uint8_t ifit_chol_cols(float *a, uint8_t n, uint8_t from, uint8_t to) {
   float *rj = a + IFIT_PK(from, 0);  /* row j */
   for (uint8_t j = from; j < to; j++) {
     float *ri = rj;
@@ -89,11 +89,11 @@ uint8_t ifit_chol_cols(float *a, uint8_t n, uint8_t from, uint8_t to) {
 }
 
 /* &a(i, j) of the packed symmetric a, in either order. */
-IFIT_NOINLINE static float *elem(float *a, uint8_t i, uint8_t j) {
+IFIT_NEAR_FP IFIT_NOINLINE static float *elem(float *a, uint8_t i, uint8_t j) {
   return a + ifit_pk(i, j);
 }
 
-void ifit_tri_solve_dir(const float *l, uint8_t n, float *b, uint8_t off, uint8_t transposed) {
+IFIT_NEAR_FP void ifit_tri_solve_dir(const float *l, uint8_t n, float *b, uint8_t off, uint8_t transposed) {
   /* Forward: row i of L against the x_j found so far. Back substitution is
    * column-oriented: once x_i is known, row i of L (column i of L^T) is
    * taken out of the equations above it. */

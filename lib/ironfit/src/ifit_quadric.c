@@ -18,7 +18,7 @@
  * negated if trace(Q) < 0. Q is v's first six, packed (a; h b; g f c):
  * for dim 2 its first three. Returns the trace after the sign rule (the
  * sum of the negated terms is exactly the negated sum). */
-static float signed_copy(const float *v, uint8_t dim, float *out, uint8_t count) {
+IFIT_NEAR_FP static float signed_copy(const float *v, uint8_t dim, float *out, uint8_t count) {
   /* negation flips the sign bit, the top bit of a float's last byte
    * (little-endian, like ifit_i96): decided once, applied bytewise */
   const float trace = v[0] + v[2] + (dim == 3 ? v[5] : 0.0f);
