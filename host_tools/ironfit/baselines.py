@@ -40,6 +40,7 @@ from typing import Union
 import numpy as np
 
 from . import als, core, refine, tutorial
+from .coverage import BOARD_COVERAGE_MIN as COVERAGE_MIN
 from .moments import MAX_N_BOARD
 from .status import Status
 
@@ -107,27 +108,38 @@ def _sqrtm_spd(q: np.ndarray) -> np.ndarray | None:
 # ---- ironfit: the C core ------------------------------------------------------------
 
 
-def ironfit_core(samples: np.ndarray, model: str) -> Outcome:
-    """The board's fit of its sensor's samples: the engine's outlier gate, exact moment
-    sums and the float32 solve of lib/ironfit."""
+def _board_collection(samples: np.ndarray, model: str) -> core.EngineRun | Failure:
+    """The board's sensor collection of `samples`: the engine run, or the board's refusal
+    (`overflow` past its sums; `coverage` below COVERAGE_MIN, as the board refuses)."""
     m = checked_samples(samples)
     if len(m) > MAX_N_BOARD:
         return Failure(Status.OVERFLOW.wire_name)  # the board's sums refuse the rest
-    raw = core.engine_collect(m, model).result  # int16 range and integers are checked here
+    run = core.engine_collect(m, model)  # int16 range and integers are checked here
+    if run.result.status == Status.OK and run.result.coverage < COVERAGE_MIN:
+        return Failure("coverage")
+    return run
+
+
+def ironfit_core(samples: np.ndarray, model: str) -> Outcome:
+    """The board's fit of its sensor's samples: the engine's outlier gate, exact moment
+    sums, the float32 solve of lib/ironfit, and the board's coverage refusal."""
+    run = _board_collection(samples, model)
+    if isinstance(run, Failure):
+        return run
+    raw = run.result
     if raw.status != Status.OK:
         return Failure(core.status_name(raw.status))
     return _finished(np.array(raw.a_inv, dtype=float).reshape(3, 3), np.array(raw.b, dtype=float))
 
 
 def ironfit_als(samples: np.ndarray, model: str = "full", gn: bool = False) -> Outcome:
-    """ALS from the board's exact sums (of the samples its outlier gate took), the noise
-    variance its own estimate (the bound); `gn`: then Gauss-Newton on the normalised
-    residual from the same corrected sums."""
-    m = checked_samples(samples)
-    if len(m) > MAX_N_BOARD:
-        return Failure(Status.OVERFLOW.wire_name)  # the board's sums refuse the rest
-    sums = core.engine_collect(m, model).sums  # int16 range and integers are checked here
-    result = refine.refine(sums, model).result if gn else als.fit(sums, model).result
+    """ALS from the board's exact sums (of the samples its outlier gate took, where the
+    board's coverage would not refuse them), the noise variance its own estimate (the
+    bound); `gn`: then Gauss-Newton on the normalised residual from the same corrected sums."""
+    run = _board_collection(samples, model)
+    if isinstance(run, Failure):
+        return run
+    result = refine.refine(run.sums, model).result if gn else als.fit(run.sums, model).result
     if not result.ok:
         return Failure(result.status)
     return _finished(result.a_inv, result.b)

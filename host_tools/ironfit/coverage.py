@@ -12,6 +12,9 @@ BANDS = 6
 SECTORS = 12
 BINS = BANDS * SECTORS
 NO_BIN = 0xFF  # a zero vector has no direction
+# The board refuses a sensor collection's fit whose running coverage is below this
+# (IFIT_DEV_COV_MIN, lib/ironfit/src/ifit_device.h; docs/MODELS.md).
+BOARD_COVERAGE_MIN = 0.5
 
 
 def sectors(h: np.ndarray) -> np.ndarray:

@@ -340,5 +340,12 @@ def test_the_readme_table_is_the_saved_run():
     assert set(rows) == set(README_CASES)
     for label, cells in rows.items():
         summary = cases[README_CASES[label]]
-        want = [report.fmt_deg(summary[m]["median_deg"]) for m in README_METHODS]
+        want = [_readme_cell(summary[m]) for m in README_METHODS]
         assert cells == want, label
+
+
+def _readme_cell(summary: dict) -> str:
+    """A median as the tables print it; a row the board's coverage check refused says so."""
+    if summary["median_deg"] is None and set(summary["reasons"]) == {"coverage"}:
+        return "refused (coverage)"
+    return report.fmt_deg(summary["median_deg"])

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import ctypes
+import re
 import shutil
 import subprocess
 from pathlib import Path
@@ -273,6 +274,12 @@ def test_cli_engine_c_overflow(cli, tmp_path):
 
 
 # ---- the board's collection (ifit_engine) -------------------------------------------------
+
+
+def test_the_boards_coverage_limit_is_the_headers():
+    header = (HEADER_DIR / "ifit_device.h").read_text(encoding="utf-8")
+    match = re.search(r"#define IFIT_DEV_COV_MIN ([0-9.]+)f", header)
+    assert match and float(match.group(1)) == coverage.BOARD_COVERAGE_MIN
 
 
 def test_engine_collection_gates_spikes_for_the_sensor_only():

@@ -11,6 +11,7 @@ from typing import Any
 
 import numpy as np
 
+from ..coverage import BOARD_COVERAGE_MIN
 from ..device import (
     Board,
     DeviceError,
@@ -51,7 +52,7 @@ ENGINE = "board"
 GOOD_RESIDUAL = 0.02  # residual_rms at most this: good
 FAIR_RESIDUAL = 0.05  # at most this: usable
 GOOD_COVERAGE = 0.70  # fraction of the 72 direction bins seen
-FAIR_COVERAGE = 0.50  # the board refuses a sensor collection's fit below this (IFIT_DEV_COV_MIN)
+FAIR_COVERAGE = BOARD_COVERAGE_MIN  # the board refuses a sensor collection's fit below this
 EARTH_FIELD_UT = (20.0, 70.0)  # Earth's field is 25..65 uT; outside: a magnet nearby, or wrong fs
 
 
