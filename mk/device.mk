@@ -26,6 +26,10 @@ $(HOSTBOARD): $(HOSTBOARD_OBJS)
 
 hostboard: $(HOSTBOARD)
 
+# test-python's host-board tests (host_tools/tests/test_cmd_hostboard.py) drive it: built
+# first, so they run (not skip) on a fresh clone and never meet a stale build.
+test-python: $(HOSTBOARD)
+
 test-hostboard: $(HOSTBOARD) setup-venv
 	$(PYTEST) -q sim/hostboard
 
