@@ -120,7 +120,7 @@ def test_answers_on_stdio_and_ends_with_the_input(tmp_path: Path) -> None:
         "ok pong",
         "ok",
         "err unknown_command see help",
-        "ok state=idle n=0 cov=0.0000 res=- model=auto",
+        "ok state=idle n=0 cov=0.0000 res=- model=auto gated=0",
     ]
     assert "* cal stored none" in out
 
