@@ -180,8 +180,9 @@ ifit_eng_status ifit_engine_start(ifit_engine *e, uint8_t model, uint16_t target
                                   uint8_t source);
 
 /* One raw sample (counts). saturated != 0: the sensor clipped it; it is
- * refused (IFIT_ENG_SKIPPED). An outlier is refused as IFIT_ENG_GATED. At the target count, or when the sums are
- * full (65,535 samples), IFIT_ENG_TARGET. Every IFIT_ENG_ESTIMATE_EVERY
+ * refused (IFIT_ENG_SKIPPED). An outlier of a sensor collection is refused
+ * as IFIT_ENG_GATED. At the target count, or when the sums are full
+ * (65,535 samples), IFIT_ENG_TARGET. Every IFIT_ENG_ESTIMATE_EVERY
  * samples this call also runs the running estimate (a sphere fit). */
 ifit_eng_status ifit_engine_add(ifit_engine *e, int16_t x, int16_t y, int16_t z,
                                 uint8_t saturated);
