@@ -204,6 +204,16 @@ def i96_to_decimal(value: int) -> str:
     return buf.raw[:length].decode("ascii")
 
 
+def sums_of(raw: Moments) -> MomentSums:
+    """The exact sums an ifit_moments holds (ifit_mom_get of each)."""
+    lib, out = library(), I96()
+    values = []
+    for index in range(MOM_COUNT):
+        lib.ifit_mom_get(ctypes.byref(raw), index, ctypes.byref(out))
+        values.append(out.to_int())
+    return MomentSums(int(raw.n), tuple(values))
+
+
 class CoreMoments:
     """An ifit_moments owned by Python."""
 
@@ -237,7 +247,7 @@ class CoreMoments:
         return out.to_int()
 
     def sums(self) -> MomentSums:
-        return MomentSums(self.n, tuple(self.get(i) for i in range(MOM_COUNT)))
+        return sums_of(self.raw)
 
     def fit(self, model: str = "auto") -> Result:
         """The raw ifit_result of ifit_fit (coverage left 0 by the core)."""
@@ -327,12 +337,7 @@ def engine_collect(
     out = Result()
     work = ctypes.create_string_buffer(ENG_FIT_WORK_BYTES)
     lib.ifit_engine_stop(ref, ctypes.byref(out), work)
-    value = I96()
-    sums = []
-    for index in range(MOM_COUNT):
-        lib.ifit_mom_get(ctypes.byref(engine.mom), index, ctypes.byref(value))
-        sums.append(value.to_int())
-    return EngineRun(out, MomentSums(int(engine.mom.n), tuple(sums)), tuple(gated))
+    return EngineRun(out, sums_of(engine.mom), tuple(gated))
 
 
 def fit(samples: np.ndarray, model: str = "auto", scale: float = 1.0) -> FitResult:

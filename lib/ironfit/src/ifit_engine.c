@@ -179,7 +179,7 @@ ifit_eng_status ifit_engine_start(ifit_engine *e, uint8_t model, uint16_t target
 
 /* 1 when h (counts from the anchor's centre, each within +-65535) lies
  * outside the gate's band about the anchor's radius r (counts, > 0). In
- * halved counts the squares fit uint32: d2 <= 3 * 2^30, 3.0625 r2 < 2^32. */
+ * halved counts the squares fit uint32: d2 <= 3 * 2^30, 49 (r / 8)^2 < 2^32. */
 static IFIT_NOINLINE uint8_t outlier(const int32_t *h, uint16_t r) {
   uint32_t d2 = 0;
   for (const int32_t *end = h + 3; h != end; h++) {
@@ -217,8 +217,8 @@ ifit_eng_status ifit_engine_add(ifit_engine *e, int16_t x, int16_t y, int16_t z,
     h[i] = (int32_t)v[i] - e->anchor_c[i];
   }
   /* Not against auto's planar anchor: auto falls back to it when the sphere
-   * finds the data coplanar, which a board lying still at the start also
-   * is (the plane's circle is then fitted to noise). */
+   * finds the data coplanar, which a first tilt about one axis also is (the
+   * plane's circle then says nothing of the 3-D samples to come). */
   if (e->source == IFIT_ENG_SRC_SENSOR && e->anchor_r != 0u &&
       (e->anchor_model == IFIT_MODEL_SPHERE || e->model == IFIT_MODEL_PLANAR) &&
       outlier(h, e->anchor_r)) {
