@@ -387,9 +387,16 @@ class MotionCalPeer:
         echo = peer.wait_echo(cal, timeout=5)
     """
 
-    def __init__(self, port: Port) -> None:
+    def __init__(self, port: Port, mid_stream: bool = False) -> None:
+        """mid_stream: the peer opens the port on a running stream (as MotionCal does after
+        the reset its open causes), so bytes already waiting are dropped and so is the
+        first line, which may be the tail of one cut by the reset."""
         self.port = port
         self._buf = bytearray()
+        self._skip_line = mid_stream
+        flush = getattr(port, "reset_input_buffer", None) if mid_stream else None
+        if flush is not None:
+            flush()
         self.other_lines = 0  # complete lines that are not Raw:/Cal1:/Cal2:
         self.lf_only_lines = 0  # LF-ended text with no CR: MotionCal would never end them
         self.last_other = ""
@@ -406,6 +413,9 @@ class MotionCalPeer:
             if end >= 0:
                 raw = bytes(self._buf[:end]).replace(b"\n", b"")
                 del self._buf[: end + 1]
+                if self._skip_line:
+                    self._skip_line = False
+                    continue
                 return raw.decode("latin-1")
             if len(self._buf) > MAX_LINE_BYTES:
                 self.lf_only_lines += self._buf.count(LF)

@@ -32,8 +32,8 @@ def expected_rows(values: np.ndarray, scale: float) -> set[tuple[int, ...]]:
     return {tuple(int(v) for v in row) for row in rounded(values * scale)}
 
 
-def peer_of(board: Board) -> motioncal.MotionCalPeer:
-    return motioncal.MotionCalPeer(board.port)  # type: ignore[arg-type]
+def peer_of(board: Board, mid_stream: bool = False) -> motioncal.MotionCalPeer:
+    return motioncal.MotionCalPeer(board.port, mid_stream)  # type: ignore[arg-type]
 
 
 @each_board
@@ -87,7 +87,7 @@ def test_the_mode_survives_the_reset_that_opening_the_port_causes(board, tmp_pat
     with sim_board(board, data=rec.path, loop=True, eeprom=eeprom) as sb:
         sb.board.check_command("stream motioncal 25")
         sb.sim.reset()  # MotionCal opens the port: DTR resets an Uno
-        peer = peer_of(sb.board)
+        peer = peer_of(sb.board, mid_stream=True)  # the reset may have cut a Raw: line
         assert len(peer.read_raw(20, timeout=30)) == 20  # no command sent since the reset
         # the ironfit tools still talk to it while it streams, and `stop` ends the mode
         client = sb.after_restart()

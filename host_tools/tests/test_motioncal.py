@@ -229,12 +229,12 @@ class FakeMotionCalBoard:
     """A board in MotionCal mode behind a pyserial-like read/write: it sends Raw: lines and
     echoes each calibration it receives (as it holds it: float32)."""
 
-    def __init__(self, samples, line_end="\r\n", echo_shift=0.0, chatter=False):
+    def __init__(self, samples, line_end="\r\n", echo_shift=0.0, chatter=False, waiting=b""):
         self.samples = list(samples)
         self.line_end = line_end
         self.echo_shift = echo_shift
         self.chatter = chatter
-        self.out = bytearray()
+        self.out = bytearray(waiting)  # bytes sent before the peer opened the port
         self.receiver = PacketReceiver()
         self.received = []
         self.sent = 0
@@ -248,6 +248,9 @@ class FakeMotionCalBoard:
             self.sent += 1
         data, self.out = bytes(self.out[:size]), self.out[size:]
         return data
+
+    def reset_input_buffer(self):
+        self.out.clear()
 
     def write(self, data):
         for cal in self.receiver.feed(data):
@@ -294,3 +297,16 @@ def test_peer_explains_lines_without_cr(fitted):
     peer = MotionCalPeer(board)
     with pytest.raises(MotionCalError, match="LF only: MotionCal needs CR"):
         peer.read_raw(5, timeout=0.3)
+
+
+def test_a_peer_opened_mid_stream_skips_the_line_a_reset_cut(fitted):
+    # what a reset leaves on the wire: a cut Raw: line, then the boot line with no CR between
+    cut = b"Raw:7956! boot fw=ironfit/0.1.0 proto=1 board=uno sensor=ok cal=none"
+    samples = raw_samples(fitted)
+    with pytest.raises(MotionCalError, match="is not a number MotionCal reads"):
+        MotionCalPeer(FakeMotionCalBoard(samples, waiting=cut)).read_raw(5, timeout=1.0)
+    # opened after it (the bytes that waited are flushed), as MotionCal opens the port
+    board = FakeMotionCalBoard(samples, waiting=b"Raw:1,2,3,4,5,6,7,8,9\r\n" + cut)
+    peer = MotionCalPeer(board, mid_stream=True)
+    board.out += cut  # a reset after the open: the first line may still be a cut one
+    assert peer.read_raw(5, timeout=1.0) == samples[1:6]  # the first ended the cut line
