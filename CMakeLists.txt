@@ -23,10 +23,18 @@ target_include_directories(ironfit PUBLIC lib/ironfit/src)
 target_compile_options(ironfit PRIVATE ${IFIT_WARN})
 target_link_libraries(ironfit PRIVATE m)
 
+# The same core with the noise-bias correction (IFIT_ALS, ironfit.h): the
+# host tools' float32 ALS (core.library(als=True)); not in the firmware yet.
+add_library(ironfit_als SHARED ${IFIT_CORE_SRC})
+target_include_directories(ironfit_als PUBLIC lib/ironfit/src)
+target_compile_options(ironfit_als PRIVATE ${IFIT_WARN})
+target_compile_definitions(ironfit_als PRIVATE IFIT_ALS=1)
+target_link_libraries(ironfit_als PRIVATE m)
+
 # The calibration core computes in float only (on AVR double is float, and
 # the host must compute the same thing): any promotion to double is an error.
 set(IFIT_CORE_MODULES ifit_cov ifit_fit ifit_i96 ifit_linalg ifit_moments ifit_quadric ifit_solve ifit_status)
-foreach(m ${IFIT_CORE_MODULES})
+foreach(m ${IFIT_CORE_MODULES})  # (for every target that builds them)
   set_source_files_properties(lib/ironfit/src/${m}.c PROPERTIES COMPILE_OPTIONS "-Wdouble-promotion;-Wfloat-conversion")
 endforeach()
 
@@ -44,6 +52,13 @@ target_include_directories(ifit_libs PUBLIC ${IFIT_LIB_DIRS})
 target_compile_options(ifit_libs PRIVATE ${IFIT_WARN} ${IFIT_SAN})
 target_link_options(ifit_libs PUBLIC ${IFIT_SAN})
 target_link_libraries(ifit_libs PUBLIC m)
+# the core with IFIT_ALS, for test/test_als
+add_library(ifit_core_als STATIC ${IFIT_CORE_SRC})
+target_include_directories(ifit_core_als PUBLIC lib/ironfit/src)
+target_compile_options(ifit_core_als PRIVATE ${IFIT_WARN} ${IFIT_SAN})
+target_compile_definitions(ifit_core_als PUBLIC IFIT_ALS=1)
+target_link_options(ifit_core_als PUBLIC ${IFIT_SAN})
+target_link_libraries(ifit_core_als PUBLIC m)
 
 find_package(GTest REQUIRED)
 enable_testing()
@@ -60,7 +75,11 @@ foreach(dir ${IFIT_SUITES})
     add_executable(${suite} ${suite_src})
     target_include_directories(${suite} PRIVATE test)
     target_compile_options(${suite} PRIVATE ${IFIT_WARN} ${IFIT_SAN})
-    target_link_libraries(${suite} PRIVATE ifit_libs GTest::gtest)
+    if(suite STREQUAL "test_als")
+      target_link_libraries(${suite} PRIVATE ifit_core_als GTest::gtest)
+    else()
+      target_link_libraries(${suite} PRIVATE ifit_libs GTest::gtest)
+    endif()
     add_test(NAME ${suite} COMMAND ${suite} WORKING_DIRECTORY ${CMAKE_SOURCE_DIR})
   endif()
 endforeach()

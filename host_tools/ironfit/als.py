@@ -45,15 +45,17 @@ from .status import Status
 ENGINE = "numpy"  # float64, as the reference
 MODELS = ("sphere", "axis", "full")
 MOMENT_INDEX = {e: i for i, e in enumerate(EXPONENTS)}
-# Noise-variance bound: a scan of BOUND_GRID steps finds the first s2 at which the
-# corrected matrix is not positive definite (it need not stay so beyond a second root),
-# then BOUND_BISECTIONS halvings of that step (2^-40 of it: far below any s2 that moves
-# a fit).
+# Noise-variance bound, the C core's rule (IFIT_ALS): steps of 1/BOUND_GRID of
+# trace(cov) / 3 find the first s2 at which the corrected matrix is not positive definite
+# (it need not stay so beyond a second root), then halvings of that step, BOUND_TRIALS
+# trials in all: at least 40 halvings here (2^-40 of the step: far below any s2 that
+# moves a fit), 24 in float32 on the board (its IFIT_BOUND_TRIALS is 89).
 BOUND_GRID = 64
-BOUND_BISECTIONS = 40
-# The most per-axis noise (standard deviation / field) ALS's own estimate may claim: above
-# it the spread is not sensor noise (1% of spikes reads as 9 to 37% on the accuracy suite,
-# 2.5 to 13% with 100 samples; Gaussian noise of 3% as at most 3.3%): no correction.
+BOUND_TRIALS = BOUND_GRID + 1 + 40
+# The most per-axis noise ALS's own estimate may claim, as a share of sigma (the samples'
+# RMS distance from their centre, about the field): above it the spread is not sensor
+# noise (1% of spikes reads as 9 to 37% of the field on the accuracy suite, 2.5 to 13%
+# with 100 samples; Gaussian noise of 3% as at most 3.3%): no correction.
 NOISE_MAX_REL = 0.05
 # Second differences: E[d2^2] = (1 + 4 + 1) s2 for white noise (d2 = x[k+1] - 2x[k] + x[k-1]).
 D2_VARIANCE_FACTOR = 6.0
@@ -209,30 +211,24 @@ def noise_var_bound(mom: ScaledMoments) -> float:
 
     S(s2) is a quadratic polynomial in s2. It is positive definite at 0 for noisy data,
     and cannot be beyond the smallest eigenvalue of the sample covariance (the
-    corrected covariance of the linear block is that minus s2). The first s2 that
-    fails is found on a grid over that bracket, then by bisection. 0 when even the raw
+    corrected covariance of the linear block is that minus s2), which is at most
+    trace(cov) / 3. The first s2 that fails is found in steps of 1/BOUND_GRID of that,
+    then by halving the step (the C core's loop, in float64). 0 when even the raw
     matrix is not positive definite (noise-free data: the matrix is singular).
     """
     if mom.sigma <= 0.0:
         return 0.0
-    if not _is_positive_definite(scatter(mom.mu)):
-        return 0.0
-    top = float(np.linalg.eigvalsh(mom.covariance())[0])  # w units^2
-    if not top > 0.0:
-        return 0.0
-    step = top / BOUND_GRID
+    failed = not _is_positive_definite(scatter(mom.mu))
+    step = float(mom.mu[4] + mom.mu[7] + mom.mu[9]) / (3.0 * BOUND_GRID)  # w units^2
     lo = 0.0
-    for k in range(1, BOUND_GRID):
-        if not _is_positive_definite(scatter(correct_moments(mom.mu, k * step))):
-            break
-        lo = k * step
-    hi = lo + step
-    for _ in range(BOUND_BISECTIONS):
-        mid = 0.5 * (lo + hi)
-        if _is_positive_definite(scatter(correct_moments(mom.mu, mid))):
-            lo = mid
+    for _ in range(0 if failed else BOUND_TRIALS):
+        if failed:
+            step *= 0.5
+        trial = lo + step
+        if _is_positive_definite(scatter(correct_moments(mom.mu, trial))):
+            lo = trial
         else:
-            hi = mid
+            failed = True
     return lo * mom.sigma**2
 
 
@@ -302,7 +298,7 @@ def fit(sums: MomentSums, model: str = "full", noise_var: float | None = None) -
     """ALS fit of `model` (sphere, axis, full) from the exact sums.
 
     `noise_var`: per-axis noise variance in counts^2 (a); None: ALS's own estimate,
-    the bound (b), applied only if it is at most (NOISE_MAX_REL field)^2. A given
+    the bound (b), applied only if it is at most (NOISE_MAX_REL sigma)^2. A given
     value above the bound is clipped to it.
     """
     if model not in MODELS:
@@ -317,11 +313,10 @@ def fit(sums: MomentSums, model: str = "full", noise_var: float | None = None) -
         if status is not None:
             return AlsFit(failed(status, model, ENGINE, mom.n), 0.0, 0.0, noise_var)
         bound = noise_var_bound(mom)
-        s2 = bound if noise_var is None else min(noise_var, bound)
-        result = _solve(mom, model, s2)
-        if noise_var is None and result.ok and bound > (NOISE_MAX_REL * result.field) ** 2:
+        if noise_var is None and bound > (NOISE_MAX_REL * mom.sigma) ** 2:
             return AlsFit(_solve(mom, model, 0.0), 0.0, bound, None, noise_plausible=False)
-    return AlsFit(result, s2, bound, noise_var)
+        s2 = bound if noise_var is None else min(noise_var, bound)
+    return AlsFit(_solve(mom, model, s2), s2, bound, noise_var)
 
 
 def _solve(mom: ScaledMoments, model: str, s2: float) -> FitResult:

@@ -12,12 +12,13 @@ The methods, each as its source does it (citations in docs/ACCURACY.md):
 * ironfit-full / ironfit-auto: the board's collection and solve through
   ctypes (ifit_engine, as for the board's own sensor: its outlier gate, the
   moment sums, the float32 core), exactly the board's numbers.
-* ironfit-als: adjusted least squares on the same exact sums, of the samples
-  the gate took (ironfit.als, float64 on the host for now): the moments
-  corrected for the noise variance ALS estimates from them, then the `full`
-  solve of docs/MODELS.md.
-* ironfit-als+gn: that fit refined by Gauss-Newton on the normalised residual
-  from the same corrected sums (ironfit.refine).
+* ironfit-als: the same collection and solve with the C core built with
+  IFIT_ALS (adjusted least squares in float32: the moments corrected for the
+  noise variance it estimates from them, then the `full` solve of
+  docs/MODELS.md); the board's code, not in the Uno firmware yet (flash).
+* ironfit-als+gn: ALS on the same sums in float64 (ironfit.als), refined by
+  Gauss-Newton on the normalised residual from the corrected sums
+  (ironfit.refine).
 * lg-tutorial: Li & Griffiths k = 4 as the 2018 tutorial's script computes it
   (ironfit.tutorial, float64, samples scaled to mgauss as the tutorial did).
 * eig10: the unconstrained 10-element eigen fit of NXP's sensor-fusion
@@ -39,7 +40,7 @@ from typing import Union
 
 import numpy as np
 
-from . import als, core, refine, tutorial
+from . import core, refine, tutorial
 from .coverage import BOARD_COVERAGE_MIN as COVERAGE_MIN
 from .moments import MAX_N_BOARD
 from .status import Status
@@ -108,22 +109,26 @@ def _sqrtm_spd(q: np.ndarray) -> np.ndarray | None:
 # ---- ironfit: the C core ------------------------------------------------------------
 
 
-def _board_collection(samples: np.ndarray, model: str) -> core.EngineRun | Failure:
+def _board_collection(
+    samples: np.ndarray, model: str, als: bool = False
+) -> core.EngineRun | Failure:
     """The board's sensor collection of `samples`: the engine run, or the board's refusal
-    (`overflow` past its sums; `coverage` below COVERAGE_MIN, as the board refuses)."""
+    (`overflow` past its sums; `coverage` below COVERAGE_MIN, as the board refuses);
+    `als`: with the IFIT_ALS build of the core."""
     m = checked_samples(samples)
     if len(m) > MAX_N_BOARD:
         return Failure(Status.OVERFLOW.wire_name)  # the board's sums refuse the rest
-    run = core.engine_collect(m, model)  # int16 range and integers are checked here
+    run = core.engine_collect(m, model, als=als)  # int16 range and integers checked here
     if run.result.status == Status.OK and run.result.coverage < COVERAGE_MIN:
         return Failure("coverage")
     return run
 
 
-def ironfit_core(samples: np.ndarray, model: str) -> Outcome:
+def ironfit_core(samples: np.ndarray, model: str, als: bool = False) -> Outcome:
     """The board's fit of its sensor's samples: the engine's outlier gate, exact moment
-    sums, the float32 solve of lib/ironfit, and the board's coverage refusal."""
-    run = _board_collection(samples, model)
+    sums, the float32 solve of lib/ironfit (`als`: built with IFIT_ALS), and the board's
+    coverage refusal."""
+    run = _board_collection(samples, model, als)
     if isinstance(run, Failure):
         return run
     raw = run.result
@@ -132,14 +137,14 @@ def ironfit_core(samples: np.ndarray, model: str) -> Outcome:
     return _finished(np.array(raw.a_inv, dtype=float).reshape(3, 3), np.array(raw.b, dtype=float))
 
 
-def ironfit_als(samples: np.ndarray, model: str = "full", gn: bool = False) -> Outcome:
-    """ALS from the board's exact sums (of the samples its outlier gate took, where the
-    board's coverage would not refuse them), the noise variance its own estimate (the
-    bound); `gn`: then Gauss-Newton on the normalised residual from the same corrected sums."""
+def ironfit_als_gn(samples: np.ndarray, model: str = "full") -> Outcome:
+    """ALS in float64 from the board's exact sums (of the samples its outlier gate took,
+    where the board's coverage would not refuse them), the noise variance its own
+    estimate, then Gauss-Newton on the normalised residual from the same corrected sums."""
     run = _board_collection(samples, model)
     if isinstance(run, Failure):
         return run
-    result = refine.refine(run.sums, model).result if gn else als.fit(run.sums, model).result
+    result = refine.refine(run.sums, model).result
     if not result.ok:
         return Failure(result.status)
     return _finished(result.a_inv, result.b)
@@ -378,9 +383,10 @@ METHODS: tuple[Method, ...] = (
            "ours: board's intake (outlier gate), C core, float32, full"),
     Method("ironfit-auto", lambda s: ironfit_core(s, "auto"),
            "ours: board's intake (outlier gate), C core, float32, auto"),
-    Method("ironfit-als", ironfit_als, "ours: ALS-corrected sums, own noise estimate, full, f64"),
-    Method("ironfit-als+gn", lambda s: ironfit_als(s, gn=True),
-           "ours: ironfit-als, then Gauss-Newton from the sums, f64"),
+    Method("ironfit-als", lambda s: ironfit_core(s, "full", als=True),
+           "ours: as ironfit-full, core built with IFIT_ALS (noise-bias correction), float32"),
+    Method("ironfit-als+gn", ironfit_als_gn,
+           "ours: ALS on the same sums in f64, then Gauss-Newton from the sums"),
     Method("lg-tutorial", lg_tutorial, "Li-Griffiths k=4 as the 2018 tutorial, float64"),
     Method("eig10", eig10, "NXP / MotionCal 10-element eigen fit, float64"),
     Method("minmax", minmax, "per-axis min/max offset and scale (Arduino examples)"),

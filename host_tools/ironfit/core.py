@@ -24,6 +24,9 @@ from .status import Status
 ENGINE = "c"
 REPO_ROOT = Path(__file__).resolve().parents[2]
 DEFAULT_LIBRARY = REPO_ROOT / "build" / "native" / "libironfit.so"
+# The same core built with IFIT_ALS (ironfit.h): ifit_fit removes the noise bias
+# (docs/MODELS.md, "Noise-bias correction") in the board's float32; not in the firmware yet.
+ALS_LIBRARY = REPO_ROOT / "build" / "native" / "libironfit_als.so"
 LIBRARY_ENV = "IRONFIT_CORE_LIB"
 
 MODEL_CODES = {name: code for code, name in enumerate(MODEL_CHOICES)}  # IFIT_MODEL_*
@@ -166,9 +169,10 @@ def _load(path: Path) -> ctypes.CDLL:
     return lib
 
 
-def library() -> ctypes.CDLL:
-    """The loaded core (CoreLibraryError with a `make core-lib` hint if it is missing)."""
-    return _load(library_path())
+def library(als: bool = False) -> ctypes.CDLL:
+    """The loaded core (CoreLibraryError with a `make core-lib` hint if it is missing);
+    als: its IFIT_ALS build."""
+    return _load(ALS_LIBRARY if als else library_path())
 
 
 def _text(raw: bytes | None) -> str:
@@ -217,8 +221,8 @@ def sums_of(raw: Moments) -> MomentSums:
 class CoreMoments:
     """An ifit_moments owned by Python."""
 
-    def __init__(self) -> None:
-        self._lib = library()
+    def __init__(self, als: bool = False) -> None:
+        self._lib = library(als)
         self.raw = Moments()
         self._lib.ifit_mom_init(ctypes.byref(self.raw))
 
@@ -316,12 +320,17 @@ class EngineRun:
 
 
 def engine_collect(
-    samples: np.ndarray, model: str = "auto", source: str = "sensor", target: int = 0
+    samples: np.ndarray,
+    model: str = "auto",
+    source: str = "sensor",
+    target: int = 0,
+    als: bool = False,
 ) -> EngineRun:
     """Collect int16 samples as the board does (ifit_engine: its outlier gate for a sensor
     collection, its running coverage), then solve: the firmware's path from sample to fit.
-    `target`: stop once that many are taken, as `cal start MODEL N` does (0: all)."""
-    lib = library()
+    `target`: stop once that many are taken, as `cal start MODEL N` does (0: all);
+    `als`: with the IFIT_ALS build of the core."""
+    lib = library(als)
     engine = Engine()
     ref = ctypes.byref(engine)
     lib.ifit_engine_init(ref)
@@ -340,8 +349,11 @@ def engine_collect(
     return EngineRun(out, sums_of(engine.mom), tuple(gated))
 
 
-def fit(samples: np.ndarray, model: str = "auto", scale: float = 1.0) -> FitResult:
+def fit(
+    samples: np.ndarray, model: str = "auto", scale: float = 1.0, als: bool = False
+) -> FitResult:
     """Fit int16 samples (raw counts) with the core; results in input units (counts x scale).
+    `als`: with the IFIT_ALS build of the core (the noise-bias correction).
 
     The core fits the raw counts; a uniform scale changes no direction, so
     A_inv / scale and b * scale are exactly the fit of the scaled samples.
@@ -349,7 +361,7 @@ def fit(samples: np.ndarray, model: str = "auto", scale: float = 1.0) -> FitResu
     """
     if model not in MODEL_CODES:
         raise ValueError(f"unknown model {model!r}")
-    moments = CoreMoments()
+    moments = CoreMoments(als)
     status = moments.add_samples(samples)
     if status != Status.OK:
         return FitResult(

@@ -36,6 +36,17 @@ def core_lib() -> None:
     core.library()
 
 
+@pytest.fixture(scope="session")
+def core_als_lib() -> None:
+    """The core built with IFIT_ALS (`make core-lib` builds it beside the plain one)."""
+    path = core.ALS_LIBRARY
+    if not path.is_file():
+        if os.environ.get("IRONFIT_REQUIRE_CORE"):
+            pytest.fail(f"{path} missing: run `make core-lib`")
+        pytest.skip(f"{path} missing: run `make core-lib` to test the C core's ALS")
+    core.library(als=True)
+
+
 class CliRun:
     def __init__(self, proc: subprocess.CompletedProcess) -> None:
         self.code = proc.returncode

@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from ironfit import als, frames, metrics, reference, synth
+from ironfit import als, core, csvio, frames, metrics, reference, synth
 from ironfit.moments import EXPONENTS, moment_sums
 
 FIELD = 6000.0  # counts
@@ -265,3 +265,54 @@ def test_an_implausible_noise_estimate_is_not_applied():
 
 def test_real_noise_is_plausible():
     assert als.fit_samples(recording(1, 0.03).mag).noise_plausible
+
+
+# ---- the C core built with IFIT_ALS: the board's float32 ------------------------------
+
+
+@pytest.mark.usefixtures("core_als_lib")
+def test_the_cores_float32_als_is_the_float64_als():
+    worst_b = worst_a = 0.0
+    for opts in synth.random_suite(40, seed=7):
+        mag = synth.generate(opts).mag
+        for model in ("sphere", "axis", "full"):
+            host, board = fit_samples_f64(mag, model), core.fit(mag, model, als=True)
+            assert board.status == host.status
+            if host.ok:
+                agree = metrics.agreement(board, host)
+                worst_b, worst_a = max(worst_b, agree.b), max(worst_a, agree.a_inv)
+    assert worst_b < 5e-6 and worst_a < 5e-6  # measured: 5e-7 and 6e-7
+
+
+def fit_samples_f64(mag: np.ndarray, model: str):
+    return als.fit_samples(mag, model).result
+
+
+@pytest.mark.usefixtures("core_als_lib")
+@pytest.mark.parametrize("seed", [1, 2, 3])
+def test_the_cores_als_removes_the_bias_the_plain_core_keeps(seed):
+    s = recording(seed, 0.03, n=20000)
+    plain, corrected = core.fit(s.mag, "full"), core.fit(s.mag, "full", als=True)
+    (deg_plain, _), (deg_als, _) = errors(plain, s.truth), errors(corrected, s.truth)
+    assert deg_als < 0.6 * deg_plain
+    # the residual is still the samples' own (about the noise): not the corrected one
+    assert corrected.residual_rms == pytest.approx(plain.residual_rms, rel=0.02)
+
+
+@pytest.mark.usefixtures("core_als_lib")
+def test_the_cores_als_leaves_spikes_alone():
+    s = synth.generate(synth.SynthOptions(n=2000, seed=5, noise=0.005, outliers=0.01))
+    plain, corrected = core.fit(s.mag, "full"), core.fit(s.mag, "full", als=True)
+    assert not als.fit_samples(s.mag, "full").noise_plausible
+    np.testing.assert_array_equal(corrected.b, plain.b)  # the estimate is not believed
+    np.testing.assert_array_equal(corrected.a_inv, plain.a_inv)
+
+
+@pytest.mark.usefixtures("core_als_lib")
+def test_the_cores_als_keeps_the_published_fit_of_the_seed(seed_path):
+    """The seed recording's misfit (not noise: its second differences say 13 counts) reads
+    as 4.9% of the field: above NOISE_MAX_REL of sigma, so not applied."""
+    mag = csvio.read_samples(seed_path, "6,7,8").raw_int16()
+    plain, corrected = core.fit(mag, "full"), core.fit(mag, "full", als=True)
+    np.testing.assert_array_equal(corrected.b, plain.b)
+    np.testing.assert_array_equal(corrected.a_inv, plain.a_inv)

@@ -27,6 +27,14 @@ static uint8_t params(ifit_model model) {
 /* Covariance eigenvalue ratios below this mean a line / a plane. */
 #define IFIT_FLAT_RATIO 1.0e-3f
 
+#if IFIT_ALS
+/* The most per-axis noise ALS's own estimate may claim, squared, as a
+ * share of the samples' mean square distance from their centre (0.05^2):
+ * above it the spread is spikes or a moving field, not sensor noise, and
+ * the fit is the uncorrected one. */
+#define IFIT_NOISE_MAX_REL2 2.5e-3f
+#endif
+
 typedef char ifit_numbers_in_a_row[offsetof(ifit_result, residual_rms) ==
                                    offsetof(ifit_result, a_inv) + 13 * sizeof(float) ? 1 : -1];
 
@@ -101,13 +109,14 @@ static int8_t scale_exponent(float sigma2) {
 /* Out of line, as are the stages it calls: inlined into solve_model,
  * their spill slots land past byte 63 of its 400-byte frame, where every
  * access costs the AVR 8 bytes of address arithmetic. */
-IFIT_NOINLINE static ifit_status solve_quadric(const ifit_reduced *r, ifit_model model,
-                                               ifit_branch_work *work, float *v1_norm2,
-                                               ifit_result *out) {
+IFIT_NOINLINE static ifit_status solve_quadric(ifit_wmom *w, const ifit_reduced *r,
+                                               ifit_model model, ifit_branch_work *work,
+                                               float *unexplained, ifit_result *out) {
   uint8_t branch = model == IFIT_MODEL_AXIS || model == IFIT_MODEL_FULL ? IFIT_BRANCH_FROBENIUS
                                                                          : IFIT_BRANCH_LG;
+  float v1_norm2;
   for (;;) {
-    const ifit_status st = ifit_solve_branch(r, model, branch, work, v1_norm2);
+    const ifit_status st = ifit_solve_branch(r, model, branch, work, &v1_norm2);
     if (branch == IFIT_BRANCH_LG) {
       if (st != IFIT_OK) {
         return st;
@@ -120,27 +129,40 @@ IFIT_NOINLINE static ifit_status solve_quadric(const ifit_reduced *r, ifit_model
     }
     branch = IFIT_BRANCH_LG;
   }
+  /* mean (D.v)^2 of the corrected S is 1 - delta |v1|^2 (v1^T M' v1 = 1);
+   * with a noise correction the samples' own comes from the raw moments */
+#if IFIT_ALS
+  *unexplained = ifit_positive(w->noise_var) ? ifit_raw_mean_square(w, work->quad.v)
+                                             : 1.0f - r->delta * v1_norm2;
+#else
+  (void)w;
+  *unexplained = 1.0f - r->delta * v1_norm2;
+#endif
   return ifit_quadric_eig(work->quad.v, model == IFIT_MODEL_PLANAR ? 2 : 3, &work->quad);
 }
 
 /* What one model's solve keeps on the stack, scalars first (see
  * ifit_reduced). */
 typedef struct {
-  float v1_norm2, s;
+  float unexplained, s;
   ifit_wmom w;
   ifit_reduced r;
   ifit_branch_work work;
 } solve_frame;
 
-/* The calibration of one model into out (its numbers zero so far). */
+/* The calibration of one model into out (with IFIT_ALS the 3-D models'
+ * moments corrected for the noise). */
 static ifit_status solve_model(const ifit_centred *cd, ifit_model model, ifit_result *out) {
   const float *mu = cd->mu;
   solve_frame f;
   f.w.mu = mu;
   f.w.k = scale_exponent(squares(mu, model == IFIT_MODEL_PLANAR ? 2 : 3));
+#if IFIT_ALS
+  f.w.noise_var = model == IFIT_MODEL_PLANAR ? 0.0f : cd->noise_var;
+#endif
   ifit_status st = ifit_reduce(&f.w, model, &f.r);
   if (st == IFIT_OK) {
-    st = solve_quadric(&f.r, model, &f.work, &f.v1_norm2, out);
+    st = solve_quadric(&f.w, &f.r, model, &f.work, &f.unexplained, out);
   }
   if (st == IFIT_OK) {
     st = ifit_quadric_calibrate(&f.work.quad, cd->c, f.w.k, out, &f.s);
@@ -148,8 +170,7 @@ static ifit_status solve_model(const ifit_centred *cd, ifit_model model, ifit_re
   if (st != IFIT_OK) {
     return st;
   }
-  const float unexplained = 1.0f - f.r.delta * f.v1_norm2;  /* mean (D.v)^2 */
-  out->residual_rms = ldexpf(sqrtf(ifit_max(0.0f, unexplained)) / f.s, -1);  /* / (2 s), exactly */
+  out->residual_rms = ldexpf(sqrtf(ifit_max(0.0f, f.unexplained)) / f.s, -1);  /* / (2 s), exactly */
   /* a_inv, b, field and residual_rms are 14 consecutive floats (checked above) */
   const float *numbers = (const float *)((const char *)out + offsetof(ifit_result, a_inv));
   return ifit_finite(numbers, 14) ? IFIT_OK : IFIT_E_NUMERIC;
@@ -228,6 +249,22 @@ IFIT_NOINLINE static ifit_status fit_auto(const ifit_centred *cd, ifit_result *o
   return out->status;
 }
 
+#if IFIT_ALS
+/* ALS's own noise estimate for the centred moments (input units^2). Out
+ * of line: its scatter matrix is gone before a solve's frame is made. */
+IFIT_NOINLINE static float noise_var(const ifit_centred *cd) {
+  struct {
+    ifit_wmom w;  /* first: within the AVR's 63-byte reach of the frame pointer */
+    ifit_reduced r;
+  } f;
+  const float sq = squares(cd->mu, 3);
+  f.w.mu = cd->mu;
+  f.w.k = scale_exponent(sq);
+  const float s2 = ifit_noise_bound(&f.w, &f.r);
+  return s2 > IFIT_NOISE_MAX_REL2 * sq ? 0.0f : s2;
+}
+#endif
+
 /* The lent scratch holds the centred moments (ifit_fit_work). */
 typedef char ifit_work_fits[sizeof(ifit_centred) <= IFIT_FIT_WORK_BYTES ? 1 : -1];
 
@@ -252,6 +289,9 @@ ifit_status ifit_fit_work(const ifit_moments *m, ifit_model model, ifit_result *
       if (m->n >= 2u * params(IFIT_MODEL_SPHERE)) {
         ifit_centred *cd = (ifit_centred *)work;
         ifit_mom_centre(m, cd);
+#if IFIT_ALS
+        cd->noise_var = noise_var(cd);
+#endif
         if (is_auto) {
           return fit_auto(cd, out);
         }

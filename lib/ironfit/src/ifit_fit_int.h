@@ -22,10 +22,15 @@ extern "C" {
  * Q packed by rows of its lower triangle, then u, then d. */
 #define IFIT_NV 10
 
-/* Mean moments in w coordinates: mu[i] 2^(-k degree(i)). */
+/* Mean moments in w coordinates: mu[i] 2^(-k degree(i)); with IFIT_ALS
+ * corrected for the noise variance (docs/MODELS.md, "Noise-bias
+ * correction"). */
 typedef struct {
   const float *mu;  /* mean moments about the integer centre, input units */
   int8_t k;         /* w = (m - c) / 2^k */
+#if IFIT_ALS
+  float noise_var;  /* per-axis noise variance removed, input units^2 (0: none) */
+#endif
 } ifit_wmom;
 
 /* One model's scatter matrix S / n, linear block first (q columns: x, y,
@@ -44,6 +49,18 @@ typedef struct {
 } ifit_reduced;
 
 ifit_status ifit_reduce(const ifit_wmom *w, ifit_model model, ifit_reduced *r);
+
+#if IFIT_ALS
+/* ALS's own noise estimate (input units^2): the largest s2 for which the
+ * full model's S(s2') is positive definite on all of [0, s2], 0 if even
+ * the raw S is not. w->noise_var is spent; r is scratch. */
+float ifit_noise_bound(ifit_wmom *w, ifit_reduced *r);
+
+/* mean((D.v)^2) over the raw samples: v^T S v with w's moments
+ * uncorrected (the residual of an ALS fit is that of the samples);
+ * w->noise_var is set to 0. */
+float ifit_raw_mean_square(ifit_wmom *w, const float v[IFIT_NV]);
+#endif
 
 /* A quadric, after the sign rule, with the eigen-decomposition of Q (dim
  * 3, or 2 for the x-y ellipse of planar). */

@@ -46,6 +46,9 @@ typedef struct {
   uint16_t n;                   /* samples */
   int16_t  c[3];                /* centre, round(S_i / n), ties away from zero, counts */
   float    mu[IFIT_MOM_COUNT];  /* mean of (x-cx)^a (y-cy)^b (z-cz)^c, input units^(a+b+c) */
+#if IFIT_ALS
+  float    noise_var;           /* per-axis noise variance the fit removes, input units^2 */
+#endif
 } ifit_centred;
 
 /* Requires m->n > 0. */

@@ -75,6 +75,56 @@ static const int8_t C_TABLE[6][C_DIAG + IFIT_NMAX] IFIT_FLASH = {
  * rotations). */
 #define IFIT_K_LOCATE 9.5367432e-7f
 
+#if IFIT_ALS
+/* The noise variance bound: steps of 1/GRID of trace(cov) / 3 (at least
+ * the covariance's smallest eigenvalue, beyond which the linear block is
+ * indefinite) up to the first that fails, then halvings of that step:
+ * TRIALS in all, so at least 24 halvings (float32 resolves no more). */
+#define IFIT_BOUND_GRID 64
+#define IFIT_BOUND_TRIALS 89
+
+/* The noise correction (docs/MODELS.md's table): corrected moment t is
+ * mu_t plus, for each of its terms, coef s2^p mu_low, with p = 2 for the
+ * positive coefficients (whose low moment is mu_0 = 1) and 1 for the
+ * others. A term: t, then low | coef << 4 (coef a signed nibble, low a
+ * moment of degree <= 2). test_fit checks it against the Hermite
+ * expansion. */
+#define IFIT_CORRECTION_TERMS 36
+static const uint8_t CORRECTION[IFIT_CORRECTION_TERMS][2] IFIT_FLASH = {
+    {4, 0xf0}, {7, 0xf0}, {9, 0xf0}, {10, 0xd1}, {11, 0xf2}, {12, 0xf3},
+    {13, 0xf1}, {15, 0xf1}, {16, 0xd2}, {17, 0xf3}, {18, 0xf2}, {19, 0xd3},
+    {20, 0xa4}, {20, 0x30}, {21, 0xd5}, {22, 0xd6}, {23, 0xf4}, {23, 0xf7},
+    {23, 0x10}, {24, 0xf8}, {25, 0xf4}, {25, 0xf9}, {25, 0x10}, {26, 0xd5},
+    {27, 0xf6}, {28, 0xf5}, {29, 0xd6}, {30, 0xa7}, {30, 0x30}, {31, 0xd8},
+    {32, 0xf7}, {32, 0xf9}, {32, 0x10}, {33, 0xd8}, {34, 0xa9}, {34, 0x30}};
+
+/* Mean moment `idx` corrected for the noise variance w->noise_var (the raw one
+ * when s2 = 0). */
+IFIT_NOINLINE static float moment(const ifit_wmom *w, uint8_t idx) {
+  const float *mu = w->mu;
+  const float s2 = w->noise_var;
+  float sum = mu[idx];
+  if (ifit_positive(s2)) {
+    const uint8_t *t = CORRECTION[0];
+    for (uint8_t k = 0; k < IFIT_CORRECTION_TERMS; k++, t += 2) {
+      if (ifit_flash_u8(t) == idx) {
+        const uint8_t b = ifit_flash_u8(t + 1);
+        const int8_t coef = (int8_t)((int8_t)b >> 4);
+        float term = (float)coef * s2 * mu[b & 15u];
+        if (coef > 0) {
+          term *= s2;
+        }
+        sum += term;
+      }
+    }
+  }
+  return sum;
+}
+#define IFIT_MOMENT(w, i) moment(w, i)
+#else
+#define IFIT_MOMENT(w, i) ((w)->mu[i])
+#endif
+
 /* s + entry (ci, cj) of S / n = mean(D D^T) in w coordinates: the moments
  * of the products of the columns' terms (R2 has three: ci's expanded
  * first, each against cj's, added in that order), each times its power of
@@ -89,7 +139,7 @@ IFIT_NOINLINE static float s_entry(const ifit_wmom *w, uint8_t ci, uint8_t cj, f
     return s;
   }
   const uint8_t info = (uint8_t)(ifit_flash_u8(&MONO[ci]) + ifit_flash_u8(&MONO[cj]));
-  return s + ldexpf(w->mu[ifit_flash_u8(&PRODUCT[ifit_pk(ci, cj)])],
+  return s + ldexpf(IFIT_MOMENT(w, ifit_flash_u8(&PRODUCT[ifit_pk(ci, cj)])),
                     (info >> 3) - (int8_t)(info & 7u) * w->k);
 }
 
@@ -119,24 +169,38 @@ IFIT_NEAR_FP IFIT_NOINLINE static uint8_t ridge(ifit_reduced *r, uint8_t attempt
   return ifit_positive(r->delta);
 }
 
-/* Out of line: see solve_quadric in ifit_fit.c (flash). */
-IFIT_NOINLINE ifit_status ifit_reduce(const ifit_wmom *w, ifit_model model, ifit_reduced *r) {
+/* The model's columns and block sizes into r. */
+static void columns(ifit_model model, ifit_reduced *r) {
   const uint8_t *cols = MODEL_COLS[model - 1];
   r->col = cols + 2;
-  const uint8_t q = ifit_flash_u8(&cols[0]), p = ifit_flash_u8(&cols[1]), n = (uint8_t)(q + p);
-  r->q = q;
-  r->p = p;
-  r->n = n;
+  r->q = ifit_flash_u8(&cols[0]);
+  r->p = ifit_flash_u8(&cols[1]);
+  r->n = (uint8_t)(r->q + r->p);
+}
+
+/* S / n of r's columns, packed lower, into r->f (out of line where the
+ * noise bound calls it too). */
+#if IFIT_ALS
+IFIT_NOINLINE
+#endif
+static void fill(const ifit_wmom *w, ifit_reduced *r) {
+  float *f = r->f;
+  for (uint8_t i = 0; i < r->n; i++) {
+    for (uint8_t j = 0; j <= i; j++) {
+      *f++ = s_entry(w, ifit_flash_u8(&r->col[i]), ifit_flash_u8(&r->col[j]), 0.0f);
+    }
+  }
+}
+
+/* Out of line: see solve_quadric in ifit_fit.c (flash). */
+IFIT_NOINLINE ifit_status ifit_reduce(const ifit_wmom *w, ifit_model model, ifit_reduced *r) {
+  columns(model, r);
+  const uint8_t q = r->q, n = r->n;
   /* Where float32 cannot make M + delta I positive definite with the plain
    * ridge, the floor: the second try starts again from the moments, as the
    * first one's factorisation overwrote S. */
   for (uint8_t attempt = 0; attempt < 2; attempt++) {
-    float *f = r->f;
-    for (uint8_t i = 0; i < n; i++) {
-      for (uint8_t j = 0; j <= i; j++) {
-        *f++ = s_entry(w, ifit_flash_u8(&r->col[i]), ifit_flash_u8(&r->col[j]), 0.0f);
-      }
-    }
+    fill(w, r);
     if (!ifit_chol_cols(r->f, n, 0, q)) {  /* L22 and Y^T */
       break;
     }
@@ -146,6 +210,48 @@ IFIT_NOINLINE ifit_status ifit_reduce(const ifit_wmom *w, ifit_model model, ifit
   }
   return IFIT_E_NUMERIC;
 }
+
+#if IFIT_ALS
+/* Whether the full model's S(s2) is positive definite (a Cholesky
+ * factorisation of all of it succeeds). */
+IFIT_NOINLINE static uint8_t definite(ifit_wmom *w, ifit_reduced *r, float s2) {
+  w->noise_var = s2;
+  fill(w, r);
+  return ifit_chol(r->f, r->n);
+}
+
+IFIT_NOINLINE float ifit_noise_bound(ifit_wmom *w, ifit_reduced *r) {
+  columns(IFIT_MODEL_FULL, r);
+  const float *mu = w->mu;
+  float step = (mu[4] + mu[7] + mu[9]) * (1.0f / (3.0f * IFIT_BOUND_GRID));
+  float lo = 0.0f;
+  uint8_t failed = !definite(w, r, 0.0f);  /* noise-free: the raw S is singular: 0 */
+  for (uint8_t i = failed ? IFIT_BOUND_TRIALS : 0; i < IFIT_BOUND_TRIALS; i++) {
+    if (failed) {
+      step *= 0.5f;
+    }
+    const float t = lo + step;
+    if (definite(w, r, t)) {
+      lo = t;
+    } else {
+      failed = 1;
+    }
+  }
+  return lo;
+}
+
+IFIT_NOINLINE float ifit_raw_mean_square(ifit_wmom *w, const float v[IFIT_NV]) {
+  w->noise_var = 0.0f;
+  float sum = 0.0f;
+  for (uint8_t i = 0; i < 10; i++) {
+    const float vi = v[ifit_flash_u8(&V_POS[i])];
+    for (uint8_t j = 0; j < 10; j++) {
+      sum += vi * v[ifit_flash_u8(&V_POS[j])] * s_entry(w, i, j, 0.0f);
+    }
+  }
+  return sum;
+}
+#endif
 
 /* x <- C x in place (p floats), C one row of C_TABLE: within the leading
  * block x_m <- d_m x_m + off (sum of the block), below it d_m x_m. The d

@@ -121,6 +121,15 @@ typedef struct {
  * and n still say what was tried on how many samples. */
 ifit_status ifit_fit(const ifit_moments *m, ifit_model model, ifit_result *out);
 
+/* Build option: IFIT_ALS 1 makes ifit_fit remove the noise bias from the
+ * moments before the solve (adjusted least squares with its own noise
+ * estimate, docs/MODELS.md "Noise-bias correction"). It costs about
+ * 1.2 KB of AVR flash, more than the Uno firmware has free, so it is off
+ * by default; the host tools' build/native/libironfit_als.so has it. */
+#ifndef IFIT_ALS
+#define IFIT_ALS 0
+#endif
+
 /* ifit_fit with caller-lent scratch: `work` (IFIT_FIT_WORK_BYTES bytes,
  * float-aligned, overlapping neither *m nor *out) holds the solve's largest
  * temporary (the centred float moments) instead of the stack, for callers
