@@ -7,6 +7,7 @@
 #   make test-avr-core   lib/ironfit/src/*.c with avr-gcc -Werror -Os for the
 #                        ATmega328P, linked into a probe calling the whole API
 #   make bench-core      cycles and stack of the core on a simulated ATmega328P
+#                        (and of the core built with IFIT_ALS)
 #   make core-size       flash of the core as the firmware uses it, per module
 #                        (CORE_SIZE_ARGS=--functions: per function too)
 #
@@ -113,10 +114,31 @@ $(BENCH_CORE_SIM): bench/core/bench_sim.c
 	@mkdir -p $(@D)
 	$(CC) -O2 -Wall -Wextra -Werror -o $@ $< -lsimavr
 
-bench-core: $(BENCH_CORE_FW) $(BENCH_CORE_SIM)
+# The same benchmark with the core built with IFIT_ALS (the noise-bias
+# correction, not in the firmware yet): what it adds to each solve.
+CORE_ALS_DIR  := $(CORE_AVR_DIR)/fw-als
+CORE_ALS_OBJS := $(patsubst %,$(CORE_ALS_DIR)/%.o,$(CORE_MODULES)) $(CORE_AVR_DIR)/ifit_moments_avr.S.o
+BENCH_ALS_FW  := $(CORE_AVR_DIR)/bench_fw_als.elf
+
+$(CORE_ALS_DIR)/%.o: lib/ironfit/src/%.c
+	@mkdir -p $(@D)
+	$(AVR_CC) $(CORE_FW_FLAGS) -DIFIT_ALS=1 -MMD -c $< -o $@
+
+$(CORE_ALS_DIR)/probe/%.o: bench/core/%.c
+	@mkdir -p $(@D)
+	$(AVR_CC) $(CORE_FW_FLAGS) -DIFIT_ALS=1 -MMD -c $< -o $@
+
+$(BENCH_ALS_FW): $(CORE_ALS_DIR)/probe/bench_fw.o $(CORE_ALS_OBJS)
+	$(AVR_CC) $(CORE_FW_LINK) -o $@ $^ -lm
+
+bench-core: $(BENCH_CORE_FW) $(BENCH_ALS_FW) $(BENCH_CORE_SIM)
 	@$(BENCH_CORE_SIM) $(BENCH_CORE_FW)
+	@echo
+	@echo "=== the same with the core built with IFIT_ALS (noise-bias correction)"
+	@$(BENCH_CORE_SIM) $(BENCH_ALS_FW)
 
 -include $(CORE_FW_DIR)/probe/bench_fw.d $(CORE_FW_OBJS:.o=.d)
+-include $(CORE_ALS_DIR)/probe/bench_fw.d $(CORE_ALS_OBJS:.o=.d)
 
 BENCH_TARGETS += bench-core
 

@@ -47,11 +47,10 @@ MODELS = ("sphere", "axis", "full")
 MOMENT_INDEX = {e: i for i, e in enumerate(EXPONENTS)}
 # Noise-variance bound, the C core's rule (IFIT_ALS): steps of 1/BOUND_GRID of
 # trace(cov) / 3 find the first s2 at which the corrected matrix is not positive definite
-# (it need not stay so beyond a second root), then halvings of that step, BOUND_TRIALS
-# trials in all: at least 40 halvings here (2^-40 of the step: far below any s2 that
-# moves a fit), 24 in float32 on the board (its IFIT_BOUND_TRIALS is 89).
+# (it need not stay so beyond a second root), then BOUND_HALVINGS halvings of that step
+# (2^-40 of it here; the board's float32 does 14).
 BOUND_GRID = 64
-BOUND_TRIALS = BOUND_GRID + 1 + 40
+BOUND_HALVINGS = 40
 # The most per-axis noise ALS's own estimate may claim, as a share of sigma (the samples'
 # RMS distance from their centre, about the field): above it the spread is not sensor
 # noise (1% of spikes reads as 9 to 37% of the field on the accuracy suite, 2.5 to 13%
@@ -218,17 +217,18 @@ def noise_var_bound(mom: ScaledMoments) -> float:
     """
     if mom.sigma <= 0.0:
         return 0.0
-    failed = not _is_positive_definite(scatter(mom.mu))
     step = float(mom.mu[4] + mom.mu[7] + mom.mu[9]) / (3.0 * BOUND_GRID)  # w units^2
-    lo = 0.0
-    for _ in range(0 if failed else BOUND_TRIALS):
+    lo, failed = 0.0, False
+    left = BOUND_GRID if _is_positive_definite(scatter(mom.mu)) else 0
+    while left:
         if failed:
             step *= 0.5
         trial = lo + step
         if _is_positive_definite(scatter(correct_moments(mom.mu, trial))):
             lo = trial
-        else:
-            failed = True
+        elif not failed:
+            failed, left = True, BOUND_HALVINGS + 1
+        left -= 1
     return lo * mom.sigma**2
 
 

@@ -78,10 +78,11 @@ static const int8_t C_TABLE[6][C_DIAG + IFIT_NMAX] IFIT_FLASH = {
 #if IFIT_ALS
 /* The noise variance bound: steps of 1/GRID of trace(cov) / 3 (at least
  * the covariance's smallest eigenvalue, beyond which the linear block is
- * indefinite) up to the first that fails, then halvings of that step:
- * TRIALS in all, so at least 24 halvings (float32 resolves no more). */
+ * indefinite) up to the first that fails, then HALVINGS halvings of that
+ * step: 2^-14 of it, about 1e-4 of the variance at 3% noise, far below
+ * what moves a fit (the first step fails below 7% noise: 16 Choleskys). */
 #define IFIT_BOUND_GRID 64
-#define IFIT_BOUND_TRIALS 89
+#define IFIT_BOUND_HALVINGS 14
 
 /* The noise correction (docs/MODELS.md's table): corrected moment t is
  * mu_t plus, for each of its terms, coef s2^p mu_low, with p = 2 for the
@@ -225,16 +226,20 @@ IFIT_NOINLINE float ifit_noise_bound(ifit_wmom *w, ifit_reduced *r) {
   const float *mu = w->mu;
   float step = (mu[4] + mu[7] + mu[9]) * (1.0f / (3.0f * IFIT_BOUND_GRID));
   float lo = 0.0f;
-  uint8_t failed = !definite(w, r, 0.0f);  /* noise-free: the raw S is singular: 0 */
-  for (uint8_t i = failed ? IFIT_BOUND_TRIALS : 0; i < IFIT_BOUND_TRIALS; i++) {
+  uint8_t failed = 0;
+  /* trials left: grid steps, then (from the first failure) halvings; none
+   * if even the raw S is not positive definite (noise-free: 0) */
+  uint8_t left = definite(w, r, 0.0f) ? IFIT_BOUND_GRID : 0;
+  for (; left; left--) {
     if (failed) {
       step *= 0.5f;
     }
     const float t = lo + step;
     if (definite(w, r, t)) {
       lo = t;
-    } else {
+    } else if (!failed) {
       failed = 1;
+      left = IFIT_BOUND_HALVINGS + 1;
     }
   }
   return lo;
