@@ -48,8 +48,8 @@ MOMENT_INDEX = {e: i for i, e in enumerate(EXPONENTS)}
 # Noise-variance bound, the C core's rule (IFIT_ALS): steps of 1/BOUND_GRID of
 # trace(cov) / 3 find the first s2 at which the corrected matrix is not positive definite
 # (it need not stay so beyond a second root), then BOUND_HALVINGS halvings of that step
-# (2^-40 of it here; the board's float32 does 14).
-BOUND_GRID = 64
+# (2^-40 of it here; the board's float32 does 11).
+BOUND_GRID = 256
 BOUND_HALVINGS = 40
 # The most per-axis noise ALS's own estimate may claim, as a share of sigma (the samples'
 # RMS distance from their centre, about the field): above it the spread is not sensor

@@ -281,7 +281,7 @@ def test_the_cores_float32_als_is_the_float64_als():
             if host.ok:
                 agree = metrics.agreement(board, host)
                 worst_b, worst_a = max(worst_b, agree.b), max(worst_a, agree.a_inv)
-    assert worst_b < 2e-5 and worst_a < 2e-5  # measured: 5e-7 and 6.4e-6 (14 halvings)
+    assert worst_b < 1e-5 and worst_a < 1e-4  # measured: 9e-7 and 4.0e-5 (11 halvings)
 
 
 def fit_samples_f64(mag: np.ndarray, model: str):

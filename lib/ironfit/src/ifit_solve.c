@@ -79,10 +79,11 @@ static const int8_t C_TABLE[6][C_DIAG + IFIT_NMAX] IFIT_FLASH = {
 /* The noise variance bound: steps of 1/GRID of trace(cov) / 3 (at least
  * the covariance's smallest eigenvalue, beyond which the linear block is
  * indefinite) up to the first that fails, then HALVINGS halvings of that
- * step: 2^-14 of it, about 1e-4 of the variance at 3% noise, far below
- * what moves a fit (the first step fails below 7% noise: 16 Choleskys). */
-#define IFIT_BOUND_GRID 64
-#define IFIT_BOUND_HALVINGS 14
+ * step. The first step fails below about 3.5% noise; the halvings that
+ * fail find the variance's power of two, the rest refine it: 2^-8 of it
+ * at 1% noise (measured in the bench: 13 Choleskys in all). */
+#define IFIT_BOUND_GRID 256
+#define IFIT_BOUND_HALVINGS 11
 
 /* The noise correction (docs/MODELS.md's table): corrected moment t is
  * mu_t plus, for each of its terms, coef s2^p mu_low, with p = 2 for the
@@ -108,7 +109,11 @@ IFIT_NOINLINE static float moment(const ifit_wmom *w, uint8_t idx) {
   if (ifit_positive(s2)) {
     const uint8_t *t = CORRECTION[0];
     for (uint8_t k = 0; k < IFIT_CORRECTION_TERMS; k++, t += 2) {
-      if (ifit_flash_u8(t) == idx) {
+      const uint8_t target = ifit_flash_u8(t);
+      if (target > idx) {
+        break;  /* the table is in target order */
+      }
+      if (target == idx) {
         const uint8_t b = ifit_flash_u8(t + 1);
         const int8_t coef = (int8_t)((int8_t)b >> 4);
         float term = (float)coef * s2 * mu[b & 15u];
@@ -229,7 +234,7 @@ IFIT_NOINLINE float ifit_noise_bound(ifit_wmom *w, ifit_reduced *r) {
   uint8_t failed = 0;
   /* trials left: grid steps, then (from the first failure) halvings; none
    * if even the raw S is not positive definite (noise-free: 0) */
-  uint8_t left = definite(w, r, 0.0f) ? IFIT_BOUND_GRID : 0;
+  uint16_t left = definite(w, r, 0.0f) ? IFIT_BOUND_GRID : 0;
   for (; left; left--) {
     if (failed) {
       step *= 0.5f;
