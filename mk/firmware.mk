@@ -18,7 +18,9 @@ FW_NAME    := ironfit
 FW_WIRE    := ironfit-wire
 FW_BOARDS  := uno mega
 FW_SRCS    := $(sort $(wildcard src/*.c src/*.cpp lib/*/src/*.c lib/*/src/*.cpp lib/*/src/*.S))
-FW_FLAGS   := -Iinclude $(addprefix -I,$(sort $(wildcard lib/*/src)))
+# IFIT_AFTER_FP_SECTION: the placement after libm (lib/ironfit/src/ifit_pgm.h),
+# for LTO builds such as these.
+FW_FLAGS   := -Iinclude $(addprefix -I,$(sort $(wildcard lib/*/src))) -DIFIT_AFTER_FP_SECTION=1
 FW_HEX      = $(AVR_BUILD)/$(1)/$(FW_NAME).hex
 
 $(foreach b,$(FW_BOARDS),$(eval $(call avr_app,$(FW_NAME),$(b),$(FW_SRCS),$(FW_FLAGS))))

@@ -44,7 +44,7 @@ static void crlf(const ifit_device *dev) {
 }
 
 /* round(count * num / den), ties away from zero, within int16. */
-static IFIT_NOINLINE int16_t scaled(int16_t count, uint16_t num, uint16_t den) {
+IFIT_AFTER_FP static IFIT_NOINLINE int16_t scaled(int16_t count, uint16_t num, uint16_t den) {
   const uint8_t neg = count < 0;
   uint32_t q = ((uint32_t)(uint16_t)(neg ? -count : count) * num + den / 2u) / den;
   q = q > 32767u + neg ? 32767u + neg : q;
@@ -125,7 +125,7 @@ static void accept(ifit_device *dev) {
   ifit_dev_mc_echo(dev);
 }
 
-uint8_t ifit_dev_mc_byte(ifit_device *dev, uint8_t c) {
+IFIT_AFTER_FP uint8_t ifit_dev_mc_byte(ifit_device *dev, uint8_t c) {
   uint8_t n = dev->mc_len, out = IFIT_DEV_MC_TAKEN;
   if (n == 1u && c != MAGIC1) {
     n = 0;  /* a lone 117 was text after all */

@@ -71,8 +71,8 @@ typedef char ifit_eng_check_reset[offsetof(ifit_engine, state) == 0 &&
  * integers: d^2 > r^2 / 4^shift holds exactly when d^2 > floor(r^2 /
  * 4^shift). A difference of 32768 or more is past any limit (r < 65536,
  * shift >= 1); below it three squares fit 32 bits. */
-static IFIT_NOINLINE uint8_t far_from(const int16_t ref[3], const int16_t c[3], uint16_t r,
-                                      uint8_t shift) {
+IFIT_AFTER_FP static IFIT_NOINLINE uint8_t far_from(const int16_t ref[3], const int16_t c[3],
+                                                    uint16_t r, uint8_t shift) {
   uint32_t d2 = 0;
   for (uint8_t i = 0; i < 3; i++) {
     const uint16_t d = (uint16_t)(c[i] > ref[i] ? (uint16_t)c[i] - (uint16_t)ref[i]
@@ -95,7 +95,8 @@ static IFIT_NOINLINE uint8_t far_from(const int16_t ref[3], const int16_t c[3], 
  * grown since the drift point was set, the estimate becomes the drift point:
  * its drift so far came with new directions (the estimate learning during
  * a sweep); drift without new directions (a magnet added) adds up. */
-static IFIT_NOINLINE void update_anchor(ifit_engine *e, const ifit_result *r, uint8_t model) {
+IFIT_AFTER_FP static IFIT_NOINLINE void update_anchor(ifit_engine *e, const ifit_result *r,
+                                                     uint8_t model) {
   const float *v = r->b;  /* b[0..2], field: consecutive in ifit_result */
   uint16_t u[4];  /* centre (the bits of int16_t), radius */
   for (uint8_t i = 0; i < 4; i++) {
@@ -180,7 +181,7 @@ ifit_eng_status ifit_engine_start(ifit_engine *e, uint8_t model, uint16_t target
 /* 1 when h (counts from the anchor's centre, each within +-65535) lies
  * outside the gate's band about the anchor's radius r (counts, > 0). In
  * halved counts the squares fit uint32: d2 <= 3 * 2^30, 49 (r / 8)^2 < 2^32. */
-static IFIT_NOINLINE uint8_t outlier(const int32_t *h, uint16_t r) {
+IFIT_AFTER_FP static IFIT_NOINLINE uint8_t outlier(const int32_t *h, uint16_t r) {
   uint32_t d2 = 0;
   for (const int32_t *end = h + 3; h != end; h++) {
     const int16_t q = (int16_t)(*h >> 1);  /* arithmetic on AVR and hosts */
@@ -191,13 +192,13 @@ static IFIT_NOINLINE uint8_t outlier(const int32_t *h, uint16_t r) {
   return d2 < lo2 || d2 > lo2 * 49u;              /* (7 r / 4)^2 */
 }
 
-static IFIT_NOINLINE uint8_t target_reached(const ifit_engine *e) {
+IFIT_AFTER_FP static IFIT_NOINLINE uint8_t target_reached(const ifit_engine *e) {
   const uint16_t n = e->mom.n;
   return n == IFIT_MOM_MAX_N || (e->target_n != 0u && n >= e->target_n);
 }
 
-ifit_eng_status ifit_engine_add(ifit_engine *e, int16_t x, int16_t y, int16_t z,
-                                uint8_t saturated) {
+IFIT_AFTER_FP ifit_eng_status ifit_engine_add(ifit_engine *e, int16_t x, int16_t y, int16_t z,
+                                              uint8_t saturated) {
   if (e == NULL) {
     return IFIT_ENG_E_BAD_ARG;
   }

@@ -55,6 +55,21 @@ const char *ifit_flash_nth(const char *list, uint8_t k);
 #define IFIT_NEAR_FP
 #endif
 
+/* The window on libm's other side: the default AVR linker script puts
+ * .fini9 right after every .text.* section (libm and libgcc included), and
+ * in it our objects' code comes before libgcc's _exit (our objects are
+ * linked first), so IFIT_AFTER_FP functions sit after the float routines
+ * and reach them with rcall from above. Nothing falls into them: _exit
+ * runs on from its own label (and main never returns). .fini9 is kept by
+ * the linker script even when unused, so only a build that drops unused
+ * functions itself (-flto: the firmware) turns it on, with
+ * -DIFIT_AFTER_FP_SECTION=1 (mk/firmware.mk). Flash only, as above. */
+#if defined(__AVR__) && defined(IFIT_AFTER_FP_SECTION) && IFIT_AFTER_FP_SECTION
+#define IFIT_AFTER_FP __attribute__((section(".fini9")))
+#else
+#define IFIT_AFTER_FP
+#endif
+
 /* avr-gcc's -mcall-prologues replaces a function's pushes and pops by the
  * shared __prologue_saves__ / __epilogue_restores__ only when the
  * registers it saves run unbroken up to r29. IFIT_SAVES("r17") in a

@@ -65,7 +65,7 @@ uint8_t ifit_quadric_outside_k4(const float v[IFIT_NV]) {
 /* x^(1/3) for x > 0 by Newton's method from a power-of-two start (libm's
  * cbrt costs 400 bytes of AVR flash): quadratic convergence, so a few
  * steps reach float precision for any exponent. */
-IFIT_NEAR_FP IFIT_NOINLINE static float cube_root(float x) {
+IFIT_AFTER_FP IFIT_NOINLINE static float cube_root(float x) {
   IFIT_SAVES("r16");
   int e;
   (void)frexpf(x, &e);
@@ -97,8 +97,9 @@ IFIT_NEAR_FP IFIT_NOINLINE static uint8_t plausible(const float *e, uint8_t n) {
 }
 
 /* Out of line: see solve_quadric in ifit_fit.c (flash). */
-IFIT_NEAR_FP IFIT_NOINLINE ifit_status ifit_quadric_calibrate(const ifit_quadric *q, const int16_t c[3],
-                                                 int8_t k, ifit_result *out, float *s_out) {
+IFIT_AFTER_FP IFIT_NOINLINE ifit_status ifit_quadric_calibrate(const ifit_quadric *q,
+                                                               const int16_t c[3], int8_t k,
+                                                               ifit_result *out, float *s_out) {
   const uint8_t n = q->dim;
   const float *e = q->e;
   const float *u = q->u;  /* row i: component i of every eigenvector */

@@ -223,7 +223,7 @@ ifit_rec_status ifit_rec_decode(const uint8_t in[IFIT_REC_SIZE], ifit_record *ou
 /* ---- validation --------------------------------------------------------- */
 
 /* A float from a flash table (one out-of-line copy of the read). */
-static IFIT_NOINLINE float flash_f32(const float *p) {
+IFIT_AFTER_FP static IFIT_NOINLINE float flash_f32(const float *p) {
 #if defined(__AVR__)
   return pgm_read_float(p);
 #else
@@ -235,7 +235,7 @@ static const float fs_mgauss[4] IFIT_FLASH = {0.080f, 0.160f, 0.320f, 0.479f};
 
 /* Indexed by full_scale_gauss / 4 (2, 4, 8, 12 -> 0, 1, 2, 3): 2, or a
  * multiple of 4 from 4 to 12 (no bit but 2 and 3 set). */
-float ifit_rec_mgauss_per_count(uint8_t full_scale_gauss) {
+IFIT_AFTER_FP float ifit_rec_mgauss_per_count(uint8_t full_scale_gauss) {
   float f = 0.0f;
   if (full_scale_gauss == 2 || (full_scale_gauss != 0 && !(full_scale_gauss & 0xF3u)))
     f = flash_f32(&fs_mgauss[full_scale_gauss >> 2]);
@@ -255,7 +255,7 @@ static const float limits[4][2] IFIT_FLASH = {
 };
 
 /* lo <= x <= hi for limit pair k (-0 counts as 0); false for NaN. */
-static IFIT_NOINLINE uint8_t in_range(float x, uint8_t k) {
+IFIT_AFTER_FP static IFIT_NOINLINE uint8_t in_range(float x, uint8_t k) {
   IFIT_SAVES("r16", "r17");  /* closes the gap above r12..r15 (see ifit_pgm.h) */
   return x >= flash_f32(&limits[k][0]) && x <= flash_f32(&limits[k][1]);
 }
@@ -269,7 +269,7 @@ typedef char ifit_rec_order_check[
      IFIT_REC_E_NOT_PD == IFIT_REC_E_MODEL + 7 && IFIT_REC_E_SCALE == IFIT_REC_E_MODEL + 8 &&
      IFIT_REC_E_QUALITY == IFIT_REC_E_MODEL + 9) ? 1 : -1];
 
-ifit_rec_status ifit_rec_validate(const ifit_record *r) {
+IFIT_AFTER_FP ifit_rec_status ifit_rec_validate(const ifit_record *r) {
   const float *a;
   float per_count, diag = 0.0f, tol, l[IFIT_PK_SIZE(3)];
   uint32_t fs_ok;
