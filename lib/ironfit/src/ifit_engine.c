@@ -85,6 +85,20 @@ IFIT_AFTER_FP static IFIT_NOINLINE uint8_t far_from(const int16_t ref[3], const 
   return d2 > (((uint32_t)r * r) >> (2u * shift));
 }
 
+/* (uint16_t)y for 0.5 <= y < 65536, from the float's bits (exponent 126
+ * to 142): the conversion's result without libgcc's float to integer
+ * routine, linked for this one use. */
+static uint16_t trunc_u16(float y) {
+  uint32_t b;
+  memcpy(&b, &y, sizeof b);
+  uint16_t m = (uint16_t)((uint16_t)(b >> 8) | 0x8000u);  /* the significand's top 16 bits */
+  for (uint8_t s = (uint8_t)(142u - (uint8_t)((uint8_t)(b >> 24) << 1 | (uint8_t)(b >> 16) >> 7));
+       s != 0u; s--) {
+    m >>= 1;
+  }
+  return m;
+}
+
 /* A successful estimate r of `model`, if its centre (b, counts) and radius
  * (field) round into range. The bins restart when the model changed, or
  * the centre (in x-y only for a planar anchor: both z are 0) or the radius
@@ -104,7 +118,7 @@ IFIT_AFTER_FP static IFIT_NOINLINE void update_anchor(ifit_engine *e, const ifit
     if (!(x > (i < 3 ? 0.0f : 0.99999994f) && x < 65535.0f)) {
       return;  /* keep the anchor: the next estimate may do better */
     }
-    u[i] = (uint16_t)((uint16_t)(x + 0.5f) ^ (i < 3 ? 0x8000u : 0u));
+    u[i] = (uint16_t)(trunc_u16(x + 0.5f) ^ (i < 3 ? 0x8000u : 0u));
   }
   e->residual = r->residual_rms;
   if (model == IFIT_MODEL_PLANAR) {
