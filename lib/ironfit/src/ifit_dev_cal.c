@@ -128,9 +128,9 @@ static const char RESULT_LINES[] IFIT_FLASH =
     "* result status=" F_NAME X_STATUS N_STATUS REPORT
     F_IFZ X_STATUS " branch=" F_NAME X_BRANCH N_BRANCH " reason=" F_NAME X_REASON N_REASON "\n" F_SUB SUB_MATRIX
       F_IF X_BIC "* residuals sphere=" F_SCI X_MRES " axis=" F_SCI "\x48" " full=" F_SCI "\x4C" "\n" F_FI
-    F_FI F_IF X_STATUS "\nerr " F_NAME X_STATUS N_STATUS F_NAME X_STATUS N_STATUSMSG "\n" F_FI
-    F_IF X_WHY "err invalid_cal " F_NAME X_WHY N_RECST F_NAME X_WHY N_RECMSG "\n" F_FI
-    F_IF X_EEPROM "err " F_NAME X_EEPROM N_ERR F_NAME X_EEPROM N_ERRMSG "\n" F_FI
+    F_FI F_IF X_STATUS "\nerr " F_NAME X_STATUS N_STATUS F_MSG(X_STATUS N_STATUSMSG) "\n" F_FI
+    F_IF X_WHY "err invalid_cal " F_NAME X_WHY N_RECST F_MSG(X_WHY N_RECMSG) "\n" F_FI
+    F_IF X_EEPROM "err " F_NAME X_EEPROM N_ERR F_MSG(X_EEPROM N_ERRMSG) "\n" F_FI
     F_IF X_GOOD "ok model=" F_NAME R_MODEL N_MODEL TAIL "\n" F_FI;
 
 static const char EVENT_LINE[] IFIT_FLASH =
@@ -329,7 +329,7 @@ IFIT_DEV_CMD(ifit_dev_cmd_cal_set) {
   rec.full_scale_gauss = (uint8_t)a[1].i;
   const uint8_t st = ifit_rec_validate(&rec);
   if (st != IFIT_REC_OK) {
-    ifit_dev_print(dev, IFIT_P("err invalid_cal " F_NAME AT0 N_RECST F_NAME AT0 N_RECMSG "\n"),
+    ifit_dev_print(dev, IFIT_P("err invalid_cal " F_NAME AT0 N_RECST F_MSG(AT0 N_RECMSG) "\n"),
                    &st);
     return IFIT_DEV_REPLIED;
   }

@@ -98,6 +98,13 @@ extern const char ifit_dev_sub_unsaved[];
 #define N_RECMSG    "\x08"  /* ifit_rec_status_message */
 #define N_ERRMSG    "\x09"  /* ifit_shell_err_message */
 #define N_MESSAGES  0x07u
+/* F_MSG(offset N_...MSG): a message field, in the formats only where the
+ * messages are built (elsewhere each would print nothing: no bytes for it). */
+#if IFIT_MESSAGES
+#define F_MSG(at_list) F_NAME at_list
+#else
+#define F_MSG(at_list) ""
+#endif
 #define N_SENSOR    "\x0A"  /* io->sensor_name */
 /* 0x80 + i: entry i + value of the device's own list (ifit_dev_out.c). */
 #define N_SOURCE    "\x80"  /* board host motioncal (IFIT_REC_SRC_*) */

@@ -113,7 +113,7 @@ static void accept(ifit_device *dev) {
   rec.full_scale_gauss = fs;
   const uint8_t st = ifit_rec_validate(&rec);
   if (st != IFIT_REC_OK) {
-    ifit_dev_print(dev, IFIT_P("! motioncal invalid_cal " F_NAME AT0 N_RECST F_NAME AT0 N_RECMSG), &st);
+    ifit_dev_print(dev, IFIT_P("! motioncal invalid_cal " F_NAME AT0 N_RECST F_MSG(AT0 N_RECMSG)), &st);
     crlf(dev);  /* as MotionCal's lines: a reader that splits at CR sees it apart */
     return;     /* the calibration in use stays */
   }

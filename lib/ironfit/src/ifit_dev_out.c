@@ -66,8 +66,10 @@ typedef const char *(*name_fn)(uint8_t);
 static const name_fn NAME_FNS[] IFIT_FLASH = {
   NULL,                  ifit_status_name,       ifit_rec_status_name,
   ifit_engine_state_name, ifit_engine_hint_name, ifit_shell_err_name,
-  ifit_shell_usage,      ifit_status_message,    ifit_rec_status_message,
-  ifit_shell_err_message,
+  ifit_shell_usage,
+#if IFIT_MESSAGES  /* no F_MSG fields otherwise */
+  ifit_status_message,   ifit_rec_status_message, ifit_shell_err_message,
+#endif
 };
 #define NAME_SENSOR 10u
 
@@ -128,9 +130,11 @@ static void field(const ifit_device *dev, uint8_t code, const uint8_t *b, uint8_
     const char *s = list >= 0x80u ? ifit_shell_nth(NAMES, NAMES_COUNT, (uint8_t)(list - 0x80u + *p))
                     : list == NAME_SENSOR ? dev->io->sensor_name(*p)
                                           : flash_fn(&NAME_FNS[list])(*p);
+#if IFIT_MESSAGES
     if (list >= N_MESSAGES && list < NAME_SENSOR && ifit_flash_u8(s) != 0u) {
       ifit_dev_ch(dev, ' ');
     }
+#endif
     put_flash(dev, s);
     return;
   }
@@ -228,5 +232,5 @@ void ifit_dev_print(const ifit_device *dev, const char *fmt, const void *base) {
 }
 
 void ifit_dev_err(const ifit_device *dev, uint8_t err) {
-  ifit_dev_print(dev, IFIT_P("err " F_NAME AT0 N_ERR F_NAME AT0 N_ERRMSG "\n"), &err);
+  ifit_dev_print(dev, IFIT_P("err " F_NAME AT0 N_ERR F_MSG(AT0 N_ERRMSG) "\n"), &err);
 }
