@@ -37,10 +37,15 @@ AVR_EEPROM_DIR:= $(ARDUINO_DIR)/libraries/EEPROM/src
 # resource): shared prologues/epilogues, call -> rcall relaxation, and four
 # that stop -Os from trading bytes for speed (inlining small functions,
 # loop transformations, hoisting invariants, free use of the X pointer):
-# together 254 bytes off the Uno image. None changes float semantics.
+# together 254 bytes off the Uno image. Then four more measured on the LTO
+# image: no complete peeling of small loops (copies of their bodies), no
+# points-to analysis, no scalar replacement of aggregate arguments, no RTL
+# forward propagation: 56 bytes. None changes float semantics (every float
+# operation is a library call, made in the source's order).
 # bench/size/size_report.py reads this line.
 AVR_OPT ?= -mcall-prologues -mrelax -fno-inline-small-functions -mstrict-X \
-  -fno-tree-loop-optimize -fno-move-loop-invariants
+  -fno-tree-loop-optimize -fno-move-loop-invariants --param max-completely-peeled-insns=0 \
+  -fno-tree-pta -fno-ipa-sra -fno-forward-propagate
 avr_common_flags = -mmcu=$(AVR_MCU_$(1)) -DF_CPU=16000000L -DARDUINO=10807 \
   -D$(AVR_BOARD_DEF_$(1)) -DARDUINO_ARCH_AVR -Os $(AVR_OPT) -g -ffunction-sections \
   -fdata-sections -flto -I$(AVR_CORE_DIR) -I$(ARDUINO_DIR)/variants/$(AVR_VARIANT_$(1)) \
