@@ -71,8 +71,8 @@ typedef char ifit_eng_check_reset[offsetof(ifit_engine, state) == 0 &&
  * integers: d^2 > r^2 / 4^shift holds exactly when d^2 > floor(r^2 /
  * 4^shift). A difference of 32768 or more is past any limit (r < 65536,
  * shift >= 1); below it three squares fit 32 bits. */
-static IFIT_NOINLINE uint8_t far_from(const int16_t ref[3], const int16_t c[3], uint16_t r,
-                                      uint8_t shift) {
+IFIT_AFTER_FP static IFIT_NOINLINE uint8_t far_from(const int16_t ref[3], const int16_t c[3],
+                                                    uint16_t r, uint8_t shift) {
   uint32_t d2 = 0;
   for (uint8_t i = 0; i < 3; i++) {
     const uint16_t d = (uint16_t)(c[i] > ref[i] ? (uint16_t)c[i] - (uint16_t)ref[i]
@@ -85,6 +85,20 @@ static IFIT_NOINLINE uint8_t far_from(const int16_t ref[3], const int16_t c[3], 
   return d2 > (((uint32_t)r * r) >> (2u * shift));
 }
 
+/* (uint16_t)y for 0.5 <= y < 65536, from the float's bits (exponent 126
+ * to 142): the conversion's result without libgcc's float to integer
+ * routine, linked for this one use. */
+static uint16_t trunc_u16(float y) {
+  uint32_t b;
+  memcpy(&b, &y, sizeof b);
+  uint16_t m = (uint16_t)((uint16_t)(b >> 8) | 0x8000u);  /* the significand's top 16 bits */
+  for (uint8_t s = (uint8_t)(142u - (uint8_t)((uint8_t)(b >> 24) << 1 | (uint8_t)(b >> 16) >> 7));
+       s != 0u; s--) {
+    m >>= 1;
+  }
+  return m;
+}
+
 /* A successful estimate r of `model`, if its centre (b, counts) and radius
  * (field) round into range. The bins restart when the model changed, or
  * the centre (in x-y only for a planar anchor: both z are 0) or the radius
@@ -95,7 +109,8 @@ static IFIT_NOINLINE uint8_t far_from(const int16_t ref[3], const int16_t c[3], 
  * grown since the drift point was set, the estimate becomes the drift point:
  * its drift so far came with new directions (the estimate learning during
  * a sweep); drift without new directions (a magnet added) adds up. */
-static IFIT_NOINLINE void update_anchor(ifit_engine *e, const ifit_result *r, uint8_t model) {
+IFIT_AFTER_FP static IFIT_NOINLINE void update_anchor(ifit_engine *e, const ifit_result *r,
+                                                     uint8_t model) {
   const float *v = r->b;  /* b[0..2], field: consecutive in ifit_result */
   uint16_t u[4];  /* centre (the bits of int16_t), radius */
   for (uint8_t i = 0; i < 4; i++) {
@@ -103,7 +118,7 @@ static IFIT_NOINLINE void update_anchor(ifit_engine *e, const ifit_result *r, ui
     if (!(x > (i < 3 ? 0.0f : 0.99999994f) && x < 65535.0f)) {
       return;  /* keep the anchor: the next estimate may do better */
     }
-    u[i] = (uint16_t)((uint16_t)(x + 0.5f) ^ (i < 3 ? 0x8000u : 0u));
+    u[i] = (uint16_t)(trunc_u16(x + 0.5f) ^ (i < 3 ? 0x8000u : 0u));
   }
   e->residual = r->residual_rms;
   if (model == IFIT_MODEL_PLANAR) {
@@ -180,7 +195,7 @@ ifit_eng_status ifit_engine_start(ifit_engine *e, uint8_t model, uint16_t target
 /* 1 when h (counts from the anchor's centre, each within +-65535) lies
  * outside the gate's band about the anchor's radius r (counts, > 0). In
  * halved counts the squares fit uint32: d2 <= 3 * 2^30, 49 (r / 8)^2 < 2^32. */
-static IFIT_NOINLINE uint8_t outlier(const int32_t *h, uint16_t r) {
+IFIT_AFTER_FP static IFIT_NOINLINE uint8_t outlier(const int32_t *h, uint16_t r) {
   uint32_t d2 = 0;
   for (const int32_t *end = h + 3; h != end; h++) {
     const int16_t q = (int16_t)(*h >> 1);  /* arithmetic on AVR and hosts */
@@ -191,13 +206,13 @@ static IFIT_NOINLINE uint8_t outlier(const int32_t *h, uint16_t r) {
   return d2 < lo2 || d2 > lo2 * 49u;              /* (7 r / 4)^2 */
 }
 
-static IFIT_NOINLINE uint8_t target_reached(const ifit_engine *e) {
+IFIT_AFTER_FP static IFIT_NOINLINE uint8_t target_reached(const ifit_engine *e) {
   const uint16_t n = e->mom.n;
   return n == IFIT_MOM_MAX_N || (e->target_n != 0u && n >= e->target_n);
 }
 
-ifit_eng_status ifit_engine_add(ifit_engine *e, int16_t x, int16_t y, int16_t z,
-                                uint8_t saturated) {
+IFIT_AFTER_FP ifit_eng_status ifit_engine_add(ifit_engine *e, int16_t x, int16_t y, int16_t z,
+                                              uint8_t saturated) {
   if (e == NULL) {
     return IFIT_ENG_E_BAD_ARG;
   }
