@@ -26,6 +26,8 @@ FW_HEX      = $(AVR_BUILD)/$(1)/$(FW_NAME).hex
 $(foreach b,$(FW_BOARDS),$(eval $(call avr_app,$(FW_NAME),$(b),$(FW_SRCS),$(FW_FLAGS))))
 $(foreach b,$(FW_BOARDS),$(eval $(call avr_app,$(FW_WIRE),$(b),$(FW_SRCS),\
   $(FW_FLAGS) -DIFIT_I2C_BACKEND=IFIT_I2C_WIRE)))
+$(foreach b,$(FW_BOARDS),$(eval $(call avr_app,$(FW_NAME)-als,$(b),$(FW_SRCS),\
+  $(FW_FLAGS) -DIFIT_ALS=1)))
 
 .PHONY: firmware firmware-wire flash test-firmware stack-report
 firmware: $(foreach b,$(FW_BOARDS),$(call FW_HEX,$(b)))
