@@ -26,8 +26,9 @@ FW_HEX      = $(AVR_BUILD)/$(1)/$(FW_NAME).hex
 $(foreach b,$(FW_BOARDS),$(eval $(call avr_app,$(FW_NAME),$(b),$(FW_SRCS),$(FW_FLAGS))))
 $(foreach b,$(FW_BOARDS),$(eval $(call avr_app,$(FW_WIRE),$(b),$(FW_SRCS),\
   $(FW_FLAGS) -DIFIT_I2C_BACKEND=IFIT_I2C_WIRE)))
-$(foreach b,$(FW_BOARDS),$(eval $(call avr_app,$(FW_NAME)-als,$(b),$(FW_SRCS),\
-  $(FW_FLAGS) -DIFIT_ALS=1)))
+# The Uno firmware with the noise-bias correction (ironfit.h: IFIT_ALS, on by
+# default for the Mega only): what it costs there (make size-report).
+$(eval $(call avr_app,$(FW_NAME)-als,uno,$(FW_SRCS),$(FW_FLAGS) -DIFIT_ALS=1))
 
 .PHONY: firmware firmware-wire flash test-firmware stack-report
 firmware: $(foreach b,$(FW_BOARDS),$(call FW_HEX,$(b)))
@@ -59,7 +60,7 @@ flash: $(call FW_HEX,$(BOARD))
 # (mk/sim.mk); they are skipped when it cannot be built.
 test-firmware: setup-venv
 	$(if $(SIM_BIN),-$(MAKE) --no-print-directory $(SIM_BIN))
-	-$(MAKE) --no-print-directory -k firmware firmware-wire
+	-$(MAKE) --no-print-directory -k firmware firmware-wire $(AVR_BUILD)/uno/$(FW_NAME)-als.elf
 	@status=0; \
 	$(PY) test/firmware/fwcheck.py || status=1; \
 	$(PYTEST) -q test/firmware || status=1; \
@@ -67,7 +68,7 @@ test-firmware: setup-venv
 
 stack-report: setup-venv
 	$(if $(SIM_BIN),-$(MAKE) --no-print-directory $(SIM_BIN))
-	-$(MAKE) --no-print-directory -k firmware firmware-wire
+	-$(MAKE) --no-print-directory -k firmware firmware-wire $(AVR_BUILD)/uno/$(FW_NAME)-als.elf
 	$(PY) test/firmware/fwstack.py
 
 TEST_TARGETS += test-firmware

@@ -33,13 +33,14 @@ consecutive samples (`second_difference_noise_var`).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from . import reference
+from .coverage import coverage_fraction
 from .moments import EXPONENTS, MomentSums, moment_sums
-from .result import FitResult, failed
+from .result import REASON_BIC, FitResult, failed
 from .status import Status
 
 ENGINE = "numpy"  # float64, as the reference
@@ -351,3 +352,39 @@ def fit_samples(samples: np.ndarray, model: str = "full",
                 noise_var: float | None = None) -> AlsFit:
     """`fit` of the exact sums of integer samples (n x 3 int16 counts)."""
     return fit(moment_sums(samples), model, noise_var)
+
+
+# Statuses the board finds before any solve (the shape and count checks): the same with
+# or without the correction.
+_BEFORE_SOLVE = {s.wire_name for s in (Status.TOO_FEW, Status.ALL_ALIKE, Status.COLLINEAR,
+                                       Status.COPLANAR)}
+
+
+def board_reference(samples: np.ndarray, model: str = "auto") -> FitResult:
+    """The float64 reference of the firmware built with IFIT_ALS (the Mega's), any model.
+
+    As the board: the count and shape checks and planar fits (asked for, or `auto` on
+    coplanar data) are the reference's, uncorrected; sphere, axis and full are ALS fits
+    with its own noise estimate (`fit`); `auto` keeps the lowest BIC of those three, ties
+    to the simpler. Coverage is counted on the samples calibrated by the result, as the
+    reference does. `samples`: n x 3 int16 counts.
+    """
+    samples = np.asarray(samples)
+    plain = reference.fit(samples.astype(float), model)
+    if model == "planar" or plain.model == "planar" or plain.status in _BEFORE_SOLVE:
+        return plain
+    sums = moment_sums(samples)
+    if model != "auto":
+        return _with_coverage(samples, fit(sums, model).result)
+    fits = [fit(sums, m).result for m in MODELS]
+    residuals = {r.model: (r.residual_rms if r.ok else 0.0) for r in fits}
+    good = [r for r in fits if r.ok]
+    chosen = min(good, key=reference.bic) if good else fits[-1]
+    return replace(_with_coverage(samples, chosen), reason=REASON_BIC, model_residuals=residuals)
+
+
+def _with_coverage(samples: np.ndarray, result: FitResult) -> FitResult:
+    if not result.ok:
+        return result
+    h = (samples.astype(float) - result.b) @ np.asarray(result.a_inv).T
+    return replace(result, coverage=coverage_fraction(h))

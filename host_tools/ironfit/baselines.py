@@ -16,6 +16,8 @@ The methods, each as its source does it (citations in docs/ACCURACY.md):
   IFIT_ALS (adjusted least squares in float32: the moments corrected for the
   noise variance it estimates from them, then the `full` solve of
   docs/MODELS.md); the board's code, not in the Uno firmware yet (flash).
+* ironfit-als-auto: the same with `auto`: what the Mega firmware, built with
+  IFIT_ALS by default, returns for a collection.
 * ironfit-als+gn: ALS on the same sums in float64 (ironfit.als), refined by
   Gauss-Newton on the normalised residual from the corrected sums
   (ironfit.refine).
@@ -385,6 +387,8 @@ METHODS: tuple[Method, ...] = (
            "ours: board's intake (outlier gate), C core, float32, auto"),
     Method("ironfit-als", lambda s: ironfit_core(s, "full", als=True),
            "ours: as ironfit-full, core built with IFIT_ALS (noise-bias correction), float32"),
+    Method("ironfit-als-auto", lambda s: ironfit_core(s, "auto", als=True),
+           "ours: as ironfit-auto, core built with IFIT_ALS: the Mega firmware's default"),
     Method("ironfit-als+gn", ironfit_als_gn,
            "ours: ALS on the same sums in f64, then Gauss-Newton from the sums"),
     Method("lg-tutorial", lg_tutorial, "Li-Griffiths k=4 as the 2018 tutorial, float64"),

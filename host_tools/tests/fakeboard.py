@@ -31,7 +31,7 @@ from types import TracebackType
 
 import numpy as np
 
-from ironfit import moments, reference, synth
+from ironfit import als, moments, reference, synth
 from ironfit.result import MODELS, FitResult
 from ironfit.status import Status
 
@@ -115,6 +115,7 @@ class FakeBoard:
         firmware: str = "ironfit",  # "ironfit", "other-shell", "chatty", "silent"
         proto: int = 1,
         board: str = "uno",
+        als: bool | None = False,  # `* fit als=on|off` (None: no such line, an older firmware)
         samples: np.ndarray | None = None,
         speed: float = 1.0,  # board milliseconds per wall millisecond
         chatter: bool = False,  # p/s/! lines between every line of every reply
@@ -132,6 +133,7 @@ class FakeBoard:
         self.firmware = firmware
         self.proto = proto
         self.board = board
+        self.als = als
         self.samples = default_samples() if samples is None else np.asarray(samples, dtype=int)
         self.speed = speed
         self.chatter = chatter
@@ -398,6 +400,7 @@ class FakeBoard:
             f"* fw {VERSION}",
             f"* proto {self.proto}",
             f"* board {self.board}",
+            *([] if self.als is None else [f"* fit als={'on' if self.als else 'off'}"]),
             f"* sensor {sensor}",
             f"* mag fs={s['mag_fs']} odr={odr} sens={SENS_MGAUSS[s['mag_fs']]:.3f}",
             f"* accel fs={s['accel_fs']} odr={odr}",
@@ -444,7 +447,11 @@ class FakeBoard:
         assert c is not None
         self.collection = None
         self.last_sums = moments.moment_sums(np.array(c.samples, dtype=int).reshape(-1, 3))
-        result = reference.fit(np.array(c.samples, dtype=float).reshape(-1, 3), c.model)
+        samples = np.array(c.samples, dtype=int).reshape(-1, 3)
+        if self.als:
+            result = als.board_reference(samples, c.model)
+        else:
+            result = reference.fit(samples.astype(float), c.model)
         self.state = "done" if result.ok else "failed"
         return c, result
 

@@ -36,6 +36,20 @@ def test_info_json_of_a_calibrated_board(cli):
     assert stored["field"] == pytest.approx(cal.field) and stored["source"] == "board"
 
 
+@pytest.mark.parametrize(("als", "word", "text"), [
+    (True, True, "noise-bias correction (ALS) on"),
+    (False, False, "plain (no ALS)"),
+    (None, False, "plain (no ALS)"),  # older firmware: no `* fit` line, no correction
+])
+def test_info_says_whether_the_fits_remove_the_noise_bias(cli, als, word, text):
+    with FakeBoard(board="mega", als=als) as fake:
+        as_json = cli("info", "--port", fake.port, "--json")
+        as_text = cli("info", "--port", fake.port)
+    assert as_json.code == 0 and as_text.code == 0, as_json.err + as_text.err
+    assert as_json.json()["als"] is word
+    assert f"fit           {text}" in as_text.out
+
+
 def test_info_text_shows_the_calibration(cli):
     with FakeBoard(stored=fitted_cal(seq=3)) as fake:
         run = cli("info", "--port", fake.port)

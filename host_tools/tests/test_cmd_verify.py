@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 from fakeboard import FakeBoard, fitted_cal
 
-from ironfit import moments, synth
-from ironfit.commands.verify import check_fits, check_sums
+from ironfit import als, metrics, moments, synth
+from ironfit.commands.verify import AGREEMENT, check_fits, check_sums
 from ironfit.reference import fit
 
 
@@ -44,6 +44,27 @@ def test_the_fake_agrees(cli, rec):
     assert active is None and "calibration in use: unchanged" in run.err
     assert d["restored"].startswith("calibration in use: unchanged")
     assert _touching(fake.commands) == []  # nothing but the collection: no restoring
+
+
+def test_a_board_that_removes_the_noise_bias_is_judged_against_the_als_reference(cli, tmp_path):
+    # 3 % noise: ALS moves the fit by far more than the agreement limit, so judging
+    # against the wrong reference would be a mismatch either way
+    path = tmp_path / "noisy.csv"
+    data = synth.generate(synth.SynthOptions(n=1500, seed=5, noise=0.03))
+    synth.write(data, path)
+    mag = data.mag
+    plain, corrected = fit(mag.astype(float), "auto"), als.board_reference(mag, "auto")
+    assert metrics.agreement(corrected, plain).a_inv > 10 * AGREEMENT
+    for board_als in (True, False):
+        with FakeBoard(board="mega", als=board_als, samples=mag) as fake:
+            run = cli("verify", path, "--port", fake.port, "--json")
+        assert run.code == 0, run.err
+        d = run.json()
+        assert d["als"] is board_als and d["status"] == "ok"
+        want = corrected if board_als else plain
+        got = np.ravel(d["reference"]["A_inv"])
+        assert got == pytest.approx(np.ravel(want.a_inv), rel=1e-9)
+        assert ("ALS reference" in run.err) is board_als
 
 
 def test_the_table(cli, rec):

@@ -113,7 +113,7 @@ def test_handshake_and_commands_with_interleaved_lines_and_noise():
     with FakeBoard(chatter=True, garbage=True) as fake:
         board = board_on(fake)
         info = board.handshake()
-        assert info.line("fw").words[1] == "0.1.0" and len(info.data) == 8
+        assert info.line("fw").words[1] == "0.1.0" and len(info.data) == 9
         reply = board.check_command("cal get")
         assert [d.name for d in reply.data] == ["cal", "A_inv", "b"]
         assert reply.line("A_inv").floats(9)[0] == 1.0

@@ -20,6 +20,10 @@ BOARDS = ("uno", "mega")
 FIRMWARE = "ironfit"
 WIRE_FIRMWARE = "ironfit-wire"
 VARIANTS = (FIRMWARE, WIRE_FIRMWARE)
+# The Uno firmware with the noise-bias correction (IFIT_ALS, the Mega's default),
+# built to measure and run what it would be there (no budget: it does not fit yet).
+ALS_FIRMWARE = "ironfit-als"
+IMAGES = tuple((b, v) for b in BOARDS for v in VARIANTS) + (("uno", ALS_FIRMWARE),)
 
 # Budgets for the Uno (ATmega328P): flash of 32 KB less the 0.5 KB optiboot
 # leaves 31.5 KB; 28 KB keeps a margin. Static RAM (.data + .bss) at most
@@ -41,7 +45,7 @@ def hex_path(board: str, name: str = FIRMWARE) -> Path:
 
 def firmware_elfs() -> list[Path]:
     """Every image that is built, boards and variants."""
-    paths = [elf_path(b, v) for b in BOARDS for v in VARIANTS]
+    paths = [elf_path(b, v) for b, v in IMAGES]
     return [p for p in paths if p.exists()]
 
 
@@ -207,23 +211,22 @@ def report() -> int:
     print("firmware sizes (bytes; flash = .text + .data, RAM = .data + .bss + .noinit)")
     print(f"{'image':<26} {'flash':>7} {'RAM':>6}  budget")
     status = 0
-    for board in BOARDS:
-        for name in VARIANTS:
-            path = elf_path(board, name)
-            label = f"{board}/{name}"
-            if not path.exists():
-                print(f"{label:<26} missing {path.relative_to(ROOT)} (make firmware firmware-wire)")
-                status |= 1 if name == FIRMWARE else 0
-                continue
-            s = sizes(read_elf(path))
-            if board == "uno" and name == FIRMWARE:
-                broken = budget_violations(s, UNO_FLASH_MAX_BYTES, UNO_RAM_MAX_BYTES)
-                note = f"flash <= {UNO_FLASH_MAX_BYTES}, RAM <= {UNO_RAM_MAX_BYTES}: "
-                note += "; ".join(broken) if broken else "ok"
-                status |= 1 if broken else 0
-            else:
-                note = "(no budget)"
-            print(f"{label:<26} {s.flash:>7} {s.ram:>6}  {note}")
+    for board, name in IMAGES:
+        path = elf_path(board, name)
+        label = f"{board}/{name}"
+        if not path.exists():
+            print(f"{label:<26} missing {path.relative_to(ROOT)} (make test-firmware builds it)")
+            status |= 1 if name == FIRMWARE else 0
+            continue
+        s = sizes(read_elf(path))
+        if board == "uno" and name == FIRMWARE:
+            broken = budget_violations(s, UNO_FLASH_MAX_BYTES, UNO_RAM_MAX_BYTES)
+            note = f"flash <= {UNO_FLASH_MAX_BYTES}, RAM <= {UNO_RAM_MAX_BYTES}: "
+            note += "; ".join(broken) if broken else "ok"
+            status |= 1 if broken else 0
+        else:
+            note = "(no budget)"
+        print(f"{label:<26} {s.flash:>7} {s.ram:>6}  {note}")
     return status
 
 

@@ -30,7 +30,7 @@ BOOT = "! boot fw=ironfit/0.1.0 proto=1 board={board} "
 
 pytestmark = pytest.mark.skipif(not SIM.exists(), reason=f"{SIM} not built (make sim)")
 
-IMAGES = [(b, v) for b in fwcheck.BOARDS for v in fwcheck.VARIANTS]
+IMAGES = list(fwcheck.IMAGES)
 
 
 @pytest.fixture(params=IMAGES, ids=[f"{b}-{v}" for b, v in IMAGES])

@@ -41,6 +41,7 @@ class BoardInfo:
     firmware: str
     protocol: int
     board: str  # uno | mega
+    als: bool  # its fits remove the noise bias (`* fit als=on`; absent in older firmware)
     sensor: str  # ok or a sensor status code
     sensor_addr: str  # 0x1d
     sensor_id: str  # 0x49
@@ -74,6 +75,7 @@ def parse_info(reply: Reply) -> BoardInfo:
         firmware=" ".join(reply.line("fw").words[1:]),
         protocol=parse_int(reply.line("proto").words[1], "proto"),
         board=" ".join(reply.line("board").words[1:]),
+        als=_als(reply),
         sensor=sensor.args[1] if len(sensor.args) > 1 else "?",
         sensor_addr=sensor.fields.get("addr", "?"),
         sensor_id=sensor.fields.get("id", "?"),
@@ -85,6 +87,17 @@ def parse_info(reply: Reply) -> BoardInfo:
         cal_active=cal_fields(_cal_line(reply, "active")),
         cal_stored=None if stored.words[2:3] == ("none",) else cal_fields(stored),
     )
+
+
+def _als(reply: Reply) -> bool:
+    """`* fit als=on|off`; firmware before the line had no noise-bias correction."""
+    fit = reply.lines("fit")
+    if not fit:
+        return False
+    word = fit[0].fields.get("als")
+    if word not in ("on", "off"):
+        raise ProtocolError(f"`* fit` line without als=on|off: {fit[0].text!r}")
+    return word == "on"
 
 
 def board_info(board: Board) -> BoardInfo:
@@ -131,6 +144,7 @@ def describe(board: Board) -> dict[str, Any]:
         "firmware": info.firmware,
         "protocol": info.protocol,
         "board": info.board,
+        "als": info.als,
         "sensor": {"status": info.sensor, "addr": info.sensor_addr, "id": info.sensor_id},
         "mag": {
             "fs_gauss": info.mag_fs,
@@ -163,6 +177,7 @@ def summary(d: dict[str, Any]) -> str:
     lines = [
         f"board         {d['board']} on {d['port']}: ironfit {d['firmware']}, "
         f"protocol {d['protocol']}",
+        "fit           " + ("noise-bias correction (ALS) on" if d["als"] else "plain (no ALS)"),
         f"sensor        {sensor['status']} (address {sensor['addr']}, id {sensor['id']})",
         f"magnetometer  +-{mag['fs_gauss']} gauss, {mag['odr_hz']:g} Hz, "
         f"{mag['mgauss_per_count']:.3f} mgauss per count",

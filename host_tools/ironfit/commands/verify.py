@@ -3,9 +3,11 @@
 The board is fed the samples (`cal start M 0 host`, one `feed` per sample),
 reports its 35 moment sums (`cal sums`) and solves (`cal stop`); the host
 computes the same sums exactly (ironfit.moments) and the NumPy reference
-fit. A host collection is only reported by the board (docs/PROTOCOL.md):
-its calibration in use, saved state and EEPROM stay as they were, which
-verify checks with `cal get` before and after.
+fit (for firmware whose fits remove the noise bias, `* fit als=on` in
+`info`, the float64 ALS of ironfit.als). A host collection is only
+reported by the board (docs/PROTOCOL.md): its calibration in use, saved
+state and EEPROM stay as they were, which verify checks with `cal get`
+before and after.
 """
 
 from __future__ import annotations
@@ -17,21 +19,22 @@ from typing import Any
 
 import numpy as np
 
-from .. import csvio, moments, reference
+from .. import als, csvio, moments, reference
 from ..device import Board, DeviceError, ProtocolError, field_of, parse_int
 from ..errors import EXIT_FIT_FAILED, EXIT_OK, InputError
 from ..ports import Console, add_port_arguments, connect
 from ..result import MODEL_CHOICES, FitResult
 from . import Outcome
 from .calibrate import SOLVE_TIMEOUT_S, BoardFit, fit_from_stop
-from .info import ActiveCal, active_cal
+from .info import ActiveCal, active_cal, board_info
 
 HELP = "feed a recording to the board and compare its sums and fit with the NumPy reference"
 DESCRIPTION = """\
 Feed every magnetometer sample of a recording (raw int16 counts) to the
 board, then compare, on the same samples:
   * the board's 35 exact moment sums with the host's (must be equal), and
-  * the board's float32 fit with the NumPy float64 reference: same status
+  * the board's float32 fit with the NumPy float64 reference (with the
+    noise-bias correction, ALS, when the board's firmware has it): same status
     and model, |b_board - b_ref| <= 1e-4 x field and
     ||A_inv_board - A_inv_ref||_F <= 1e-4 x ||A_inv_ref||_F.
 The board only reports a collection fed by the host: its calibration in
@@ -285,9 +288,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def verify(
     args: argparse.Namespace, board: Board, console: Console, samples: np.ndarray
 ) -> Outcome:
-    console.note(f"verify: {len(samples)} samples of {args.file}, model {args.model}")
+    corrected = board_info(board).als
+    kind = "the ALS reference (the board removes the noise bias)" if corrected else "the reference"
+    console.note(
+        f"verify: {len(samples)} samples of {args.file}, model {args.model}, against {kind}"
+    )
     run = run_on_board(board, console, samples, args.model)
-    ref = reference.fit(samples.astype(float), args.model)
+    ref = reference_fit(samples, args.model, corrected)
     checks = check_sums(run.sums, moments.moment_sums(samples)) + check_fits(run.fit.result, ref)
     agree = all(c.ok is not False for c in checks)
     verdict = (
@@ -297,6 +304,7 @@ def verify(
         "status": "ok" if agree else "mismatch",
         "file": args.file,
         "model": args.model,
+        "als": corrected,
         "n": len(samples),
         "checks": [c.to_json() for c in checks],
         "board": run.fit.result.to_json(),
@@ -312,6 +320,13 @@ def verify(
     return Outcome(
         data=data, text=text, exit_code=EXIT_OK if agree else EXIT_FIT_FAILED, notes=notes
     )
+
+
+def reference_fit(samples: np.ndarray, model: str, corrected: bool) -> FitResult:
+    """The float64 fit the board's is judged against: ALS if the board's firmware has it."""
+    if corrected:
+        return als.board_reference(samples, model)
+    return reference.fit(samples.astype(float), model)
 
 
 def run(args: argparse.Namespace) -> Outcome:

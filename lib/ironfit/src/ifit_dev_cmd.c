@@ -111,10 +111,17 @@ IFIT_DEV_CMD(ifit_dev_cmd_basic) {
   return ok_line(dev, ok, NULL);
 }
 
+/* Whether this build's fits remove the noise bias (ironfit.h, IFIT_ALS). */
+#if IFIT_ALS
+#define IFIT_ALS_WORD "on"
+#else
+#define IFIT_ALS_WORD "off"
+#endif
+
 IFIT_DEV_CMD(ifit_dev_cmd_info) {
   (void)a, (void)argc, (void)id;
   ifit_dev_print(dev, IFIT_P("* fw " IFIT_VERSION_STRING "\n* proto 1\n* board " F_BOARD AT0
-                             "\n* sensor " F_NAME SEN_STATUS N_SENSOR " addr=" F_HEX SEN_ADDR
+                             "\n* fit als=" IFIT_ALS_WORD "\n* sensor " F_NAME SEN_STATUS N_SENSOR " addr=" F_HEX SEN_ADDR
                              " id=" F_HEX SEN_ID "\n"),
                  &dev->sensor);
   ifit_dev_print(dev, IFIT_P("* mag fs=" F_U8 SET_MAG_FS " odr=" F_ODR SET_MAG_ODR

@@ -124,10 +124,17 @@ ifit_status ifit_fit(const ifit_moments *m, ifit_model model, ifit_result *out);
 /* Build option: IFIT_ALS 1 makes ifit_fit remove the noise bias from the
  * moments before the solve (adjusted least squares with its own noise
  * estimate, docs/MODELS.md "Noise-bias correction"). It costs about
- * 1.2 KB of AVR flash, more than the Uno firmware has free, so it is off
- * by default; the host tools' build/native/libironfit_als.so has it. */
+ * 1.1 KB of AVR flash, more than the Uno firmware has free, so by default
+ * it is on only for AVRs with more than 64 KB of flash (the Mega's
+ * ATmega2560 and 1280: those with ELPM) and off elsewhere (the Uno, and
+ * the host's build/native/libironfit.so, which models it; the host's
+ * libironfit_als.so is built with it). Define it to override. */
 #ifndef IFIT_ALS
+#if defined(__AVR_HAVE_ELPM__)
+#define IFIT_ALS 1
+#else
 #define IFIT_ALS 0
+#endif
 #endif
 
 /* ifit_fit with caller-lent scratch: `work` (IFIT_FIT_WORK_BYTES bytes,

@@ -1,0 +1,73 @@
+"""End to end: the noise-bias correction (ALS) in the firmware, as a user meets it.
+
+The Mega firmware is built with IFIT_ALS (ironfit.h: on by default for AVRs with more
+than 64 KB of flash), the Uno's without (its flash). Both boards run here whatever
+IRONFIT_E2E_BOARDS names, since the difference between them is the point; the
+suite runs when the end-to-end tests do (`make test-e2e`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from test_e2e_support import BOARDS, SKIPPED, board_sums, cli_env, event, sim_board, synthetic
+
+from ironfit import als, reference
+from ironfit.commands.verify import AGREEMENT
+
+FIT_ALS = {"uno": False, "mega": True}
+each_firmware = pytest.mark.parametrize(
+    "board", [SKIPPED] if BOARDS == (SKIPPED,) else list(FIT_ALS)
+)
+
+
+@each_firmware
+def test_info_says_which_fit_the_firmware_runs(board, cli):
+    run = cli("info", "--port", "sim", "--json", env=cli_env(board))
+    assert run.code == 0, run.err
+    assert run.json()["board"] == board and run.json()["als"] is FIT_ALS[board]
+
+
+@each_firmware
+def test_verify_judges_each_firmware_against_its_own_reference(board, cli, tmp_path):
+    # 3 % noise: the correction moves the fit by far more than verify's limit, so a
+    # board judged against the other reference would be a mismatch
+    rec = synthetic(tmp_path, n=1500, seed=5, noise=0.03)
+    run = cli("verify", rec.path, "--port", "sim", "--json", env=cli_env(board))
+    assert run.code == 0, run.out + run.err
+    d = run.json()
+    assert d["status"] == "ok" and d["als"] is FIT_ALS[board]
+    plain = reference.fit(rec.mag.astype(float), "auto")
+    moved = _relative_a_inv(np.array(d["board"]["A_inv"]), plain.a_inv)
+    if FIT_ALS[board]:
+        assert moved > 10 * AGREEMENT  # the correction is on
+    else:
+        assert moved <= AGREEMENT
+
+
+def test_the_megas_own_calibration_is_the_als_fit_of_its_sums(tmp_path):
+    """`cal start` from the sensor, `cal stop`: the result is ALS of the sums the board
+    kept (its outlier gate decides which samples), and not the plain fit of them."""
+    if BOARDS == (SKIPPED,):
+        pytest.skip("end to end: `make test-e2e`")
+    rec = synthetic(tmp_path, n=1200, seed=8, noise=0.03)
+    with sim_board("mega", data=rec.path, loop=True) as sb:
+        sb.board.check_command("cal start full 1000")
+        done = event(sb.board, ("cal", "done"), 300)
+        assert done.fields["status"] == "ok", done.text
+        sums = board_sums(sb.board)
+        got = sb.board.check_command("cal get")
+    a_inv = np.array(got.line("A_inv").floats(9)).reshape(3, 3)
+    b = np.array(got.line("b").floats(3))
+    corrected = als.fit(sums, "full")
+    assert corrected.noise_plausible and corrected.noise_var > 0
+    ref = corrected.result
+    assert np.linalg.norm(b - ref.b) <= AGREEMENT * ref.field
+    assert _relative_a_inv(a_inv, ref.a_inv) <= AGREEMENT
+    plain = als.fit(sums, "full", noise_var=0.0).result  # the same sums, uncorrected
+    assert _relative_a_inv(a_inv, plain.a_inv) > 10 * AGREEMENT
+
+
+def _relative_a_inv(a_inv: np.ndarray, ref: np.ndarray) -> float:
+    """||A_inv - A_inv_ref||_F / ||A_inv_ref||_F, as verify judges it."""
+    return float(np.linalg.norm(np.reshape(a_inv, (3, 3)) - ref) / np.linalg.norm(ref))
