@@ -23,7 +23,7 @@ VARIANTS = (FIRMWARE, WIRE_FIRMWARE)
 # The Uno firmware with the noise-bias correction (IFIT_ALS, the Mega's default),
 # built to measure and run what it would be there (no budget: it does not fit yet).
 ALS_FIRMWARE = "ironfit-als"
-IMAGES = tuple((b, v) for b in BOARDS for v in VARIANTS) + (("uno", ALS_FIRMWARE),)
+IMAGES = (*((b, v) for b in BOARDS for v in VARIANTS), ("uno", ALS_FIRMWARE))
 
 # Budgets for the Uno (ATmega328P): flash of 32 KB less the 0.5 KB optiboot
 # leaves 31.5 KB; 28 KB keeps a margin. Static RAM (.data + .bss) at most
