@@ -14,6 +14,7 @@ from typing import Any
 import numpy as np
 from scoring import NEAR_REL, WRONG_DEG, Score, Trial, case_summaries, standings
 from suite import BASELINE, FACTORS, SEEDS, cases, level_label, one_at_a_time
+from targets import lines as target_lines
 
 FORMAT = "ironfit-accuracy/1"
 MOVED_REL = 0.10  # a per-case error that changed by more than 10% (and MOVED_ABS_DEG) is marked
@@ -212,6 +213,7 @@ class Report:
             *self.case_table("median over the seeds of the hard-iron error |b - b_true| / field",
                              "median_b_rel", fmt_pct),
             *self.failure_lines(),
+            *target_lines(self.now),
             *self.factor_tables(),
             *self.ranking_table(),
         ]

@@ -26,6 +26,7 @@ import report  # noqa: E402
 import run_accuracy  # noqa: E402
 import scoring  # noqa: E402
 import suite  # noqa: E402
+import targets  # noqa: E402
 
 NAMES = [m.name for m in baselines.METHODS]
 FULL_MODEL = [n for n in NAMES if n != "minmax"]  # methods whose model holds any soft iron
@@ -311,6 +312,55 @@ def test_outputs_keep_the_previous_results(small_run, tmp_path):
     run_accuracy.write_outputs(tmp_path, small_run, ["second"])
     assert (tmp_path / "previous.json").read_text() == (tmp_path / "results.json").read_text()
     assert "second" in (tmp_path / "RESULTS.md").read_text()
+
+
+# ---- the targets ---------------------------------------------------------------------------
+
+
+def _case(coverage: str, **medians: float | None) -> dict:
+    """A case of a run with these medians (None: refused for coverage)."""
+    summary = {
+        m: {"median_deg": v, "reasons": {} if v is not None else {"coverage": 10}}
+        for m, v in medians.items()
+    }
+    return {"name": "c", "factors": {"coverage": coverage}, "summary": summary}
+
+
+def _met(case: dict) -> dict[str, bool]:
+    return {f.target: f.ok for f in targets.check_case(case, "ironfit-als-auto")}
+
+
+def test_targets_not_worse_within_the_tolerance_and_ml_by_coverage():
+    ok = _case("sphere", **{"ironfit-als-auto": 0.12, "lg-tutorial": 0.12, "eig10": 0.115,
+                            "ml-lm": 0.1})
+    assert _met(ok) == {"vs lg-tutorial": True, "vs eig10": True, "vs ml-lm": True}
+    worse = _case("sphere", **{"ironfit-als-auto": 0.13, "lg-tutorial": 0.2, "eig10": 0.12,
+                               "ml-lm": 0.1})
+    assert _met(worse) == {"vs lg-tutorial": True, "vs eig10": False, "vs ml-lm": False}
+    hemi = _case("hemisphere", **{"ironfit-als-auto": 0.19, "lg-tutorial": 0.2, "eig10": 0.2,
+                                  "ml-lm": 0.1})
+    assert _met(hemi)["vs ml-lm"] is True  # 1.9x: within 2x off the whole sphere
+    yaw = _case("yaw", **{"ironfit-als-auto": 19.0, "lg-tutorial": 70.0, "eig10": None,
+                          "ml-lm": 179.0})
+    assert _met(yaw) == {"vs lg-tutorial": True, "vs eig10": True}  # no ml target for yaw
+
+
+def test_targets_a_coverage_refusal_counts_only_off_the_whole_sphere():
+    band = _case("band", **{"ironfit-als-auto": None, "lg-tutorial": 5.3, "eig10": 1.1,
+                            "ml-lm": None})
+    assert all(_met(band).values())
+    sphere = _case("sphere", **{"ironfit-als-auto": None, "lg-tutorial": 0.1, "eig10": 0.1,
+                                "ml-lm": 0.1})
+    assert not any(_met(sphere).values())
+
+
+def test_the_saved_run_prints_its_targets_and_the_mega_meets_them_all():
+    saved = json.loads((BENCH / "results.json").read_text(encoding="utf-8"))
+    text = (BENCH / "RESULTS.md").read_text(encoding="utf-8")
+    assert "\n".join(targets.lines(saved)) in text  # RESULTS.md is this run's
+    mega = [f for f in targets.check_run(saved) if f.method == "ironfit-als-auto"]
+    assert len(mega) == 3 * len(saved["cases"]) - 2  # no ml-lm target for the 2 yaw cases
+    assert [f for f in mega if not f.ok] == []
 
 
 # ---- the README's excerpt of the saved run --------------------------------------------------
