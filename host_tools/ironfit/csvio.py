@@ -74,15 +74,15 @@ class Samples:
         """n x 3 samples in input units (raw times scale)."""
         return self.raw * self.scale
 
-    def raw_int16(self) -> np.ndarray:
-        """The raw samples as int64 after checking they are int16 counts (for the C core)."""
+    def raw_int16(self, needed_by: str = "the C engine") -> np.ndarray:
+        """The raw samples as int64 after checking they are int16 counts (for exact sums)."""
         bad = (self.raw != np.round(self.raw)) | (self.raw < -32768) | (self.raw > 32767)
         rows = np.flatnonzero(bad.any(axis=1))
         if len(rows):
             line = int(self.lines[rows[0]])
             values = ", ".join(f"{v:g}" for v in self.raw[rows[0]])
             raise InputError(
-                f"{self.path}:{line}: the C engine needs integer int16 counts "
+                f"{self.path}:{line}: {needed_by} needs integer int16 counts "
                 f"(-32768..32767), found {values}"
             )
         return self.raw.astype(np.int64)

@@ -87,6 +87,28 @@ def test_synth_then_fit_recovers_the_truth(cli, tmp_path):
     assert np.linalg.norm(np.array(obj["A_inv"]) - sym) < 0.005 * np.linalg.norm(sym)
 
 
+@pytest.mark.usefixtures("core_als_lib")
+def test_fit_als_is_the_megas_fit_with_either_engine(cli, tmp_path):
+    # 3 % noise: the correction moves A_inv well beyond float32's reach
+    cli("synth", "rec.csv", "-n", "1500", "--noise", "0.03", "--seed", "5")
+    plain = cli("fit", "rec.csv", "--json").json()
+    runs = {e: cli("fit", "rec.csv", "--als", "--engine", e, "--json") for e in ("numpy", "c")}
+    assert all(r.code == 0 for r in runs.values()), [r.err for r in runs.values()]
+    host, board = (runs[e].json() for e in ("numpy", "c"))
+    assert host["als"] is True and plain["als"] is False and host["model"] == board["model"]
+
+    def rel(a: dict, b: dict) -> float:
+        diff = np.linalg.norm(np.subtract(a["A_inv"], b["A_inv"]))
+        return float(diff / np.linalg.norm(b["A_inv"]))
+
+    assert rel(board, host) < 1e-4  # the float32 core against the float64 ALS
+    assert rel(host, plain) > 1e-3  # and the correction was applied
+    scaled = cli("fit", "rec.csv", "--als", "--scale", "0.08", "--json").json()
+    assert scaled["field"] == pytest.approx(host["field"] * 0.08, rel=1e-12)
+    assert np.allclose(np.multiply(scaled["A_inv"], 0.08), host["A_inv"], rtol=1e-12)
+    assert "numpy engine with ALS, 1500 samples" in cli("fit", "rec.csv", "--als").out
+
+
 def test_synth_json_is_the_truth(cli, tmp_path):
     run = cli("synth", "r.csv", "-n", "20", "--json", "--hard-iron", "1,2,3")
     obj = run.json()
@@ -156,6 +178,7 @@ def test_fit_failures_give_their_code(cli, tmp_path, code):
         ("1,2,3\n", ("--columns", "0,1,7"), "index 7 out of range"),
         ("1,2,3\n", ("--scale", "-2"), "--scale"),
         ("1,2.5,3\n", ("--engine", "c"), "bad.csv:1: the C engine needs integer int16"),
+        ("1,2.5,3\n", ("--als",), "bad.csv:1: --als (exact moment sums) needs integer int16"),
     ],
 )
 def test_bad_input_is_exit_2_with_the_line(cli, tmp_path, content, args, where):

@@ -3,11 +3,12 @@
 from __future__ import annotations
 
 import argparse
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
 
-from .. import csvio, reference
+from .. import als, csvio, reference
 from ..errors import EXIT_BAD_INPUT, EXIT_FIT_FAILED, EXIT_OK, CoreLibraryError, InputError
 from ..result import MODEL_CHOICES, FitResult
 from ..status import BAD_INPUT
@@ -21,6 +22,8 @@ recording (format: docs/CSV.md; math: docs/MODELS.md).
 Engines: numpy (float64 reference, from the samples) or c (the board's float32
 core, from exact moment sums; needs `make core-lib` and integer int16 counts,
 at most 65,535 samples). Results are in input units: file values times --scale.
+--als removes the noise bias first (adjusted least squares, as the Mega
+firmware does; int16 counts with either engine).
 
 Exit status: 0 ok, 1 the fit failed (status says why), 2 bad usage or input.
 """
@@ -45,6 +48,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--model", choices=MODEL_CHOICES, default="auto", help="default: auto")
     parser.add_argument("--engine", choices=ENGINES, default="numpy", help="default: numpy")
+    parser.add_argument(
+        "--als",
+        action="store_true",
+        help="remove the noise bias first (adjusted least squares: the Mega firmware's fit; "
+        "needs int16 counts)",
+    )
     parser.add_argument("--json", action="store_true", help="print one JSON object (docs/CLI.md)")
     parser.add_argument(
         "--report",
@@ -53,21 +62,37 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
 
 
-def fit_file(path: str, columns: str | None, scale: float, model: str, engine: str) -> FitResult:
-    """The fit of one recording; InputError or CoreLibraryError if it cannot be attempted."""
+def fit_file(
+    path: str, columns: str | None, scale: float, model: str, engine: str, noise_bias: bool = False
+) -> FitResult:
+    """The fit of one recording; InputError or CoreLibraryError if it cannot be attempted.
+
+    `noise_bias`: remove it first (ALS), as the firmware built with IFIT_ALS does.
+    """
     samples = csvio.read_samples(path, columns, scale)
     if engine == "c":
         from .. import core  # loads the shared library only when asked for
 
-        return core.fit(samples.raw_int16(), model, samples.scale)
+        return core.fit(samples.raw_int16(), model, samples.scale, als=noise_bias)
+    if noise_bias:
+        raw = samples.raw_int16("--als (exact moment sums)")
+        return _scaled(als.board_reference(raw, model), samples.scale)
     return reference.fit(samples.values, model)
+
+
+def _scaled(result: FitResult, scale: float) -> FitResult:
+    """A fit of raw counts in input units (a uniform scale changes no direction)."""
+    if not result.ok or scale == 1.0:
+        return result
+    return replace(result, a_inv=result.a_inv / scale, b=result.b * scale,
+                   field=result.field * scale)
 
 
 def run(args: argparse.Namespace) -> Outcome:
     if args.report:
         _report_ready(args.report)
     try:
-        result = fit_file(args.file, args.columns, args.scale, args.model, args.engine)
+        result = fit_file(args.file, args.columns, args.scale, args.model, args.engine, args.als)
     except InputError as exc:
         return _refused(args, BAD_INPUT, str(exc))
     except CoreLibraryError as exc:
@@ -79,7 +104,7 @@ def run(args: argparse.Namespace) -> Outcome:
         notes.append(f"report: {data['report']}")
     return Outcome(
         data=data,
-        text=summary(result, args.scale),
+        text=summary(result, args.scale, args.als),
         exit_code=EXIT_OK if result.ok else EXIT_FIT_FAILED,
         notes=notes,
     )
@@ -122,6 +147,7 @@ def _context(args: argparse.Namespace) -> dict[str, Any]:
     return {
         "file": args.file,
         "scale": args.scale,
+        "als": args.als,
         "units": {
             "input_unit": "file value x scale" if args.scale != 1.0 else "file value (raw count)",
             "A_inv": "1 / input unit",
@@ -147,10 +173,10 @@ def _sci(value: float) -> str:
     return f"{value: .6e}"
 
 
-def summary(result: FitResult, scale: float) -> str:
+def summary(result: FitResult, scale: float, noise_bias: bool = False) -> str:
     """A few lines for a person reading the terminal."""
     head = f"{result.status}: model {result.model} ({result.branch}, {result.reason}), "
-    head += f"{result.engine} engine, {result.n} samples"
+    head += f"{result.engine} engine{' with ALS' if noise_bias else ''}, {result.n} samples"
     if not result.ok:
         return head  # the message goes to stderr
     unit = "counts" if scale == 1.0 else f"counts x {scale:g}"
