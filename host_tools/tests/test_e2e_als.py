@@ -29,6 +29,17 @@ def test_info_says_which_fit_the_firmware_runs(board, cli):
 
 
 @each_firmware
+def test_calibrate_says_whether_the_board_removed_the_noise_bias(board, cli, tmp_path):
+    rec = synthetic(tmp_path, n=600, seed=6)
+    port = f"sim:{rec.path}"
+    run = cli("calibrate", "--port", port, "--samples", "400", "--json", env=cli_env(board))
+    assert run.code == 0, run.err
+    assert run.json()["als"] is FIT_ALS[board]
+    text = cli("calibrate", "--port", port, "--samples", "400", env=cli_env(board))
+    assert ("solved on the board with ALS" in text.out) is FIT_ALS[board], text.out
+
+
+@each_firmware
 def test_verify_judges_each_firmware_against_its_own_reference(board, cli, tmp_path):
     # 3 % noise: the correction moves the fit by far more than verify's limit, so a
     # board judged against the other reference would be a mismatch

@@ -309,10 +309,14 @@ def save_choice(args: argparse.Namespace, console: Console, fit: BoardFit, store
     return "not saved (use --save to store it): in use until the board resets"
 
 
-def result_json(fit: BoardFit, verdict: Verdict | None, port: str) -> dict[str, Any]:
-    """The `ironfit fit --json` keys, plus what the board adds."""
+def result_json(
+    fit: BoardFit, verdict: Verdict | None, port: str, noise_bias: bool = False
+) -> dict[str, Any]:
+    """The `ironfit fit --json` keys, plus what the board adds (`als`: its fits remove the
+    noise bias, `* fit als=on`)."""
     return {
         **fit.result.to_json(),
+        "als": noise_bias,
         "field_uT": fit.field_ut,
         "fs": fit.fs,
         "saved": fit.saved,
@@ -333,10 +337,11 @@ def result_json(fit: BoardFit, verdict: Verdict | None, port: str) -> dict[str, 
     }
 
 
-def summary(fit: BoardFit, verdict: Verdict | None) -> str:
+def summary(fit: BoardFit, verdict: Verdict | None, noise_bias: bool = False) -> str:
     r = fit.result
     how = "" if r.branch == "unknown" else f" ({r.branch}, {r.reason})"
-    head = f"{r.status}: model {r.model}{how}, solved on the board, {r.n} samples"
+    where = "solved on the board" + (" with ALS" if noise_bias else "")
+    head = f"{r.status}: model {r.model}{how}, {where}, {r.n} samples"
     if not r.ok:
         return head
     rows = np.array2string(
@@ -512,7 +517,8 @@ def calibrate(args: argparse.Namespace, board: Board, console: Console) -> Outco
         notes.append(f"saved to EEPROM, seq {fit.seq}")
     else:
         notes.append(why_not)
-    data = result_json(fit, verdict, board.name)
+    noise_bias = board_info(board).als
+    data = result_json(fit, verdict, board.name, noise_bias)
     if args.output:
         _write_output(args.output, data)
     if args.report:
@@ -522,7 +528,7 @@ def calibrate(args: argparse.Namespace, board: Board, console: Console) -> Outco
         notes.append(f"ironfit calibrate: {fit.result.status}: {fit.result.message}")
     return Outcome(
         data=data,
-        text=summary(fit, verdict),
+        text=summary(fit, verdict, noise_bias),
         exit_code=EXIT_OK if fit.ok else EXIT_FIT_FAILED,
         notes=notes,
     )
