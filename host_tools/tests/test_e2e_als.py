@@ -10,7 +10,16 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from test_e2e_support import BOARDS, SKIPPED, board_sums, cli_env, event, sim_board, synthetic
+from test_e2e_support import (
+    BOARDS,
+    SKIPPED,
+    board_sums,
+    cli_env,
+    event,
+    pump,
+    sim_board,
+    synthetic,
+)
 
 from ironfit import als, reference
 from ironfit.commands.verify import AGREEMENT
@@ -54,6 +63,24 @@ def test_verify_judges_each_firmware_against_its_own_reference(board, cli, tmp_p
         assert moved > 10 * AGREEMENT  # the correction is on
     else:
         assert moved <= AGREEMENT
+
+
+@each_firmware
+def test_a_collection_at_50_hz_loses_no_sample(board, tmp_path):
+    """The running estimate (a sphere fit every 32 samples) is the uncorrected one on both
+    firmwares: with the noise bound in it (1.5 to 2 M cycles) the Mega lost 9 of 256."""
+    rec = synthetic(tmp_path, n=600, seed=9, noise=0.03)
+    with sim_board(board, data=rec.path, loop=True) as sb:
+        before = sb.sim.stats()["sensor"]["mag"]
+        sb.board.check_command("cal start full")
+        n = 0
+        while n < 320:  # 10 running estimates; the final solve (which may drop a few) is not
+            pump(sb.board, 1.0)
+            n = int(sb.board.check_command("cal status").fields["n"])
+        after = sb.sim.stats()["sensor"]["mag"]
+        sb.board.check_command("cal stop")
+    assert after["samples"] - before["samples"] >= 320
+    assert after["overruns"] == before["overruns"]
 
 
 def test_the_megas_own_calibration_is_the_als_fit_of_its_sums(tmp_path):

@@ -7,6 +7,7 @@
 #include <stddef.h>
 #include <string.h>
 
+#include "ifit_fit_int.h"
 #include "ifit_pgm.h"
 #include "ifit_probe.h"
 #include "ifit_shell.h"
@@ -155,7 +156,7 @@ static IFIT_NOINLINE void eng_estimate(ifit_engine *e) {
   ifit_result r;
   uint8_t model = e->model == IFIT_MODEL_PLANAR ? IFIT_MODEL_PLANAR : IFIT_MODEL_SPHERE;
   for (;;) {
-    const ifit_status st = ifit_fit(&e->mom, model, &r);
+    const ifit_status st = ifit_fit_estimate(&e->mom, model, &r);
     if (st == IFIT_OK) {
       update_anchor(e, &r, model);
     }

@@ -268,7 +268,13 @@ IFIT_NOINLINE static float noise_var(const ifit_centred *cd) {
 /* The lent scratch holds the centred moments (ifit_fit_work). */
 typedef char ifit_work_fits[sizeof(ifit_centred) <= IFIT_FIT_WORK_BYTES ? 1 : -1];
 
+#if IFIT_ALS
+/* ifit_fit_work, with the noise-bias correction if `correct`. */
+static ifit_status fit_work(const ifit_moments *m, ifit_model model, ifit_result *out, void *work,
+                            uint8_t correct) {
+#else
 ifit_status ifit_fit_work(const ifit_moments *m, ifit_model model, ifit_result *out, void *work) {
+#endif
   if (out == NULL) {
     return IFIT_E_BAD_ARG;
   }
@@ -290,7 +296,7 @@ ifit_status ifit_fit_work(const ifit_moments *m, ifit_model model, ifit_result *
         ifit_centred *cd = (ifit_centred *)work;
         ifit_mom_centre(m, cd);
 #if IFIT_ALS
-        cd->noise_var = noise_var(cd);
+        cd->noise_var = correct ? noise_var(cd) : 0.0f;
 #endif
         if (is_auto) {
           return fit_auto(cd, out);
@@ -303,6 +309,17 @@ ifit_status ifit_fit_work(const ifit_moments *m, ifit_model model, ifit_result *
   out->status = st;
   return st;
 }
+
+#if IFIT_ALS
+ifit_status ifit_fit_work(const ifit_moments *m, ifit_model model, ifit_result *out, void *work) {
+  return fit_work(m, model, out, work, 1);
+}
+
+ifit_status ifit_fit_estimate(const ifit_moments *m, ifit_model model, ifit_result *out) {
+  ifit_centred cd;
+  return fit_work(m, model, out, &cd, 0);
+}
+#endif
 
 /* The centred moments on this frame: what ifit_fit_work's callers lend. */
 ifit_status ifit_fit(const ifit_moments *m, ifit_model model, ifit_result *out) {

@@ -50,6 +50,16 @@ typedef struct {
 
 ifit_status ifit_reduce(const ifit_wmom *w, ifit_model model, ifit_reduced *r);
 
+/* ifit_fit without the noise-bias correction: the engine's running estimate
+ * (a sphere every 32 samples, where the bound's 1.5 to 2 M cycles would
+ * stall the sample loop; the anchor needs no better). Without IFIT_ALS it
+ * is ifit_fit. */
+#if IFIT_ALS
+ifit_status ifit_fit_estimate(const ifit_moments *m, ifit_model model, ifit_result *out);
+#else
+#define ifit_fit_estimate ifit_fit
+#endif
+
 #if IFIT_ALS
 /* ALS's own noise estimate (input units^2): the largest s2 for which the
  * full model's S(s2') is positive definite on all of [0, s2], 0 if even
