@@ -374,7 +374,7 @@ README_CASES = {  # the README's row labels -> suite case names
     "1 % outlier spikes": "out1%",
     "1 % spikes, hemisphere": "hemi+out1%",
 }
-README_METHODS = ("ironfit-full", "ironfit-als", "lg-tutorial", "eig10", "minmax", "ml-lm")
+README_METHODS = ("ironfit-auto", "ironfit-als-auto", "lg-tutorial", "eig10", "minmax", "ml-lm")
 
 
 def test_the_readme_table_is_the_saved_run():
