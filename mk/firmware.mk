@@ -3,6 +3,8 @@
 #   make firmware-wire                          the same on the Wire adapter (check build):
 #                                               build/avr/{uno,mega}/ironfit-wire.{elf,hex}
 #   make flash PORT=/dev/ttyACM0 [BOARD=uno|mega]   flash with Debian's avrdude
+#   make flash PORT=/dev/ttyACM0 ALS=1          the Uno's ironfit-als image: the
+#                                               noise-bias correction, no MotionCal mode
 #   make test-firmware                          warnings, HEX, flash command, size budgets,
 #                                               platformio.ini, both adapters in the simulator,
 #                                               static RAM + deepest stack of a calibration
@@ -27,8 +29,9 @@ $(foreach b,$(FW_BOARDS),$(eval $(call avr_app,$(FW_NAME),$(b),$(FW_SRCS),$(FW_F
 $(foreach b,$(FW_BOARDS),$(eval $(call avr_app,$(FW_WIRE),$(b),$(FW_SRCS),\
   $(FW_FLAGS) -DIFIT_I2C_BACKEND=IFIT_I2C_WIRE)))
 # The Uno firmware with the noise-bias correction (ironfit.h: IFIT_ALS, on by
-# default for the Mega only): what it costs there (make size-report).
-$(eval $(call avr_app,$(FW_NAME)-als,uno,$(FW_SRCS),$(FW_FLAGS) -DIFIT_ALS=1))
+# default for the Mega only) in place of MotionCal mode (ifit_device.h:
+# IFIT_MOTIONCAL), which makes room for it: within the Uno's budgets.
+$(eval $(call avr_app,$(FW_NAME)-als,uno,$(FW_SRCS),$(FW_FLAGS) -DIFIT_ALS=1 -DIFIT_MOTIONCAL=0))
 
 .PHONY: firmware firmware-wire flash test-firmware stack-report
 firmware: $(foreach b,$(FW_BOARDS),$(call FW_HEX,$(b)))
@@ -36,6 +39,8 @@ firmware-wire: $(foreach b,$(FW_BOARDS),$(AVR_BUILD)/$(b)/$(FW_WIRE).hex)
 
 # Checked when the goal is `flash` only, so other targets never trip on it.
 BOARD ?= uno
+ALS ?=
+FLASH_HEX = $(if $(filter 1,$(ALS)),$(AVR_BUILD)/uno/$(FW_NAME)-als.hex,$(call FW_HEX,$(BOARD)))
 ifneq ($(filter flash,$(MAKECMDGOALS)),)
 ifeq ($(strip $(PORT)),)
 $(error flash: no serial port given. Usage: make flash PORT=/dev/ttyACM0 [BOARD=uno|mega])
@@ -43,12 +48,15 @@ endif
 ifeq ($(filter $(BOARD),$(FW_BOARDS)),)
 $(error flash: unknown BOARD '$(BOARD)'. Use BOARD=uno or BOARD=mega)
 endif
+ifeq ($(ALS)$(BOARD),1mega)
+$(error flash: ALS=1 is the Uno's image; the Mega firmware has the correction already)
+endif
 endif
 
 # The bootloaders' settings: Uno (optiboot) -c arduino -p m328p; Mega
 # (stk500v2) -c wiring -p m2560 -D (no chip erase first: that bootloader
 # erases each page as it writes it; the Arduino IDE passes -D too).
-flash: $(call FW_HEX,$(BOARD))
+flash: $(FLASH_HEX)
 	$(strip $(call avr_flash_cmd,$(BOARD),$<,$(PORT)))
 
 # Checks, with the Uno's budgets (flash <= 28,672 bytes, static RAM <= 1,300

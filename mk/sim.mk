@@ -45,8 +45,10 @@ BENCH_TARGETS += bench-sim
 # E2E_BOARDS="uno mega" runs both.
 E2E_BOARDS   ?= uno
 E2E_FW_DIR   ?= $(AVR_BUILD)
-# test_e2e_als.py runs both firmwares (the Mega's has the noise-bias correction).
-E2E_FIRMWARE := $(sort $(foreach b,$(E2E_BOARDS) uno mega,$(E2E_FW_DIR)/$(b)/ironfit.elf))
+# test_e2e_als.py runs both firmwares (the Mega's has the noise-bias correction)
+# and the Uno's ironfit-als image.
+E2E_FIRMWARE := $(sort $(foreach b,$(E2E_BOARDS) uno mega,$(E2E_FW_DIR)/$(b)/ironfit.elf)) \
+  $(E2E_FW_DIR)/uno/ironfit-als.elf
 E2E_COMMA    := ,
 E2E_EMPTY    :=
 E2E_SPACE    := $(E2E_EMPTY) $(E2E_EMPTY)

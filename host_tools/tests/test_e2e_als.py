@@ -1,40 +1,65 @@
 """End to end: the noise-bias correction (ALS) in the firmware, as a user meets it.
 
 The Mega firmware is built with IFIT_ALS (ironfit.h: on by default for AVRs with more
-than 64 KB of flash), the Uno's without (its flash). Both boards run here whatever
-IRONFIT_E2E_BOARDS names, since the difference between them is the point; the
-suite runs when the end-to-end tests do (`make test-e2e`).
+than 64 KB of flash), the Uno's without (its flash), and the Uno's ironfit-als image
+with it in place of MotionCal mode. All three run here whatever IRONFIT_E2E_BOARDS
+names, since the difference between them is the point; the suite runs when the
+end-to-end tests do (`make test-e2e`).
 """
 
 from __future__ import annotations
+
+from contextlib import AbstractContextManager
+from pathlib import Path
 
 import numpy as np
 import pytest
 from test_e2e_support import (
     BOARDS,
+    FIRMWARE_DIR,
     SKIPPED,
+    SimBoard,
     board_sums,
-    cli_env,
     event,
+    need,
     pump,
     sim_board,
     synthetic,
 )
 
-from ironfit import als, reference
+from ironfit import als, reference, simulator
 from ironfit.commands.verify import AGREEMENT
 
-FIT_ALS = {"uno": False, "mega": True}
+FIT_ALS = {"uno": False, "mega": True, "uno-als": True}  # image -> its fits remove the bias
 each_firmware = pytest.mark.parametrize(
     "board", [SKIPPED] if BOARDS == (SKIPPED,) else list(FIT_ALS)
 )
+
+
+def elf(image: str) -> Path:
+    """build/avr/BOARD/ironfit[-als].elf, checked as the other e2e firmware is."""
+    board, _, variant = image.partition("-")
+    path = FIRMWARE_DIR / board / f"ironfit{'-' + variant if variant else ''}.elf"
+    need(board)  # the simulator and the board's own image
+    if not path.is_file():
+        pytest.fail(f"{path} not built (make test-e2e builds it)")
+    return path
+
+
+def cli_env(image: str) -> dict[str, str]:
+    return {simulator.FIRMWARE_ENV: str(elf(image))}
+
+
+def on_board(image: str, **options: object) -> AbstractContextManager[SimBoard]:
+    return sim_board(image.partition("-")[0], firmware=elf(image), **options)
 
 
 @each_firmware
 def test_info_says_which_fit_the_firmware_runs(board, cli):
     run = cli("info", "--port", "sim", "--json", env=cli_env(board))
     assert run.code == 0, run.err
-    assert run.json()["board"] == board and run.json()["als"] is FIT_ALS[board]
+    assert run.json()["board"] == board.partition("-")[0]
+    assert run.json()["als"] is FIT_ALS[board]
 
 
 @each_firmware
@@ -70,7 +95,7 @@ def test_a_collection_at_50_hz_loses_no_sample(board, tmp_path):
     """The running estimate (a sphere fit every 32 samples) is the uncorrected one on both
     firmwares: with the noise bound in it (1.5 to 2 M cycles) the Mega lost 9 of 256."""
     rec = synthetic(tmp_path, n=600, seed=9, noise=0.03)
-    with sim_board(board, data=rec.path, loop=True) as sb:
+    with on_board(board, data=rec.path, loop=True) as sb:
         before = sb.sim.stats()["sensor"]["mag"]
         sb.board.check_command("cal start full")
         n = 0
@@ -83,13 +108,13 @@ def test_a_collection_at_50_hz_loses_no_sample(board, tmp_path):
     assert after["overruns"] == before["overruns"]
 
 
-def test_the_megas_own_calibration_is_the_als_fit_of_its_sums(tmp_path):
+@pytest.mark.parametrize("board", [b for b in FIT_ALS if FIT_ALS[b]] if BOARDS != (SKIPPED,)
+                         else [SKIPPED])
+def test_an_als_boards_own_calibration_is_the_als_fit_of_its_sums(board, tmp_path):
     """`cal start` from the sensor, `cal stop`: the result is ALS of the sums the board
     kept (its outlier gate decides which samples), and not the plain fit of them."""
-    if BOARDS == (SKIPPED,):
-        pytest.skip("end to end: `make test-e2e`")
     rec = synthetic(tmp_path, n=1200, seed=8, noise=0.03)
-    with sim_board("mega", data=rec.path, loop=True) as sb:
+    with on_board(board, data=rec.path, loop=True) as sb:
         sb.board.check_command("cal start full 1000")
         done = event(sb.board, ("cal", "done"), 300)
         assert done.fields["status"] == "ok", done.text
@@ -109,3 +134,11 @@ def test_the_megas_own_calibration_is_the_als_fit_of_its_sums(tmp_path):
 def _relative_a_inv(a_inv: np.ndarray, ref: np.ndarray) -> float:
     """||A_inv - A_inv_ref||_F / ||A_inv_ref||_F, as verify judges it."""
     return float(np.linalg.norm(np.reshape(a_inv, (3, 3)) - ref) / np.linalg.norm(ref))
+
+
+@pytest.mark.parametrize("board", ["uno-als"] if BOARDS != (SKIPPED,) else [SKIPPED])
+def test_the_uno_als_image_has_no_motioncal_mode(board):
+    with on_board(board) as sb:
+        reply = sb.board.command("stream motioncal")
+        assert not reply.ok and reply.code == "bad_args"
+        assert sb.board.command("stream raw").ok  # the other streams as before

@@ -20,10 +20,13 @@ BOARDS = ("uno", "mega")
 FIRMWARE = "ironfit"
 WIRE_FIRMWARE = "ironfit-wire"
 VARIANTS = (FIRMWARE, WIRE_FIRMWARE)
-# The Uno firmware with the noise-bias correction (IFIT_ALS, the Mega's default),
-# built to measure and run what it would be there (no budget: it does not fit yet).
+# The Uno firmware with the noise-bias correction (IFIT_ALS, the Mega's default) in
+# place of MotionCal mode (IFIT_MOTIONCAL 0), which makes room for it.
 ALS_FIRMWARE = "ironfit-als"
 IMAGES = (*((b, v) for b in BOARDS for v in VARIANTS), ("uno", ALS_FIRMWARE))
+# The Uno images held to the Uno's budgets: the default, and the one with the
+# noise-bias correction in place of MotionCal mode.
+BUDGET_IMAGES = (FIRMWARE, ALS_FIRMWARE)
 
 # Budgets for the Uno (ATmega328P): flash of 32 KB less the 0.5 KB optiboot
 # leaves 31.5 KB; 28 KB keeps a margin. Static RAM (.data + .bss) at most
@@ -198,11 +201,11 @@ def parse_intel_hex(text: str) -> dict[int, int]:
     return image
 
 
-def flash_command(board: str, port: str) -> list[str]:
+def flash_command(board: str, port: str, name: str = FIRMWARE) -> list[str]:
     """The avrdude command `make flash` must run (the bootloaders' settings)."""
     settings = {"uno": ("m328p", "arduino", []), "mega": ("m2560", "wiring", ["-D"])}
     part, prog, extra = settings[board]
-    hexfile = f"build/avr/{board}/ironfit.hex"
+    hexfile = f"build/avr/{board}/{name}.hex"
     cmd = ["avrdude", "-p", part, "-c", prog, "-P", port, "-b", "115200", *extra]
     return [*cmd, "-U", f"flash:w:{hexfile}:i"]
 
@@ -216,10 +219,10 @@ def report() -> int:
         label = f"{board}/{name}"
         if not path.exists():
             print(f"{label:<26} missing {path.relative_to(ROOT)} (make test-firmware builds it)")
-            status |= 1 if name == FIRMWARE else 0
+            status |= 1 if name in BUDGET_IMAGES and board == "uno" else 0
             continue
         s = sizes(read_elf(path))
-        if board == "uno" and name == FIRMWARE:
+        if board == "uno" and name in BUDGET_IMAGES:
             broken = budget_violations(s, UNO_FLASH_MAX_BYTES, UNO_RAM_MAX_BYTES)
             note = f"flash <= {UNO_FLASH_MAX_BYTES}, RAM <= {UNO_RAM_MAX_BYTES}: "
             note += "; ".join(broken) if broken else "ok"

@@ -166,7 +166,7 @@ def report() -> int:
         with tempfile.TemporaryDirectory() as tmp:
             f = measure(elf, Path(tmp))
         name = str(elf.relative_to(fwcheck.ROOT))
-        if fwcheck.board_of(elf) == "uno" and elf.stem == "ironfit":  # the budget's image
+        if fwcheck.board_of(elf) == "uno" and elf.stem in fwcheck.BUDGET_IMAGES:
             ok = f.total <= UNO_RAM_PLUS_STACK_MAX_BYTES
             note = f"<= {UNO_RAM_PLUS_STACK_MAX_BYTES}: {'ok' if ok else 'OVER'}"
             status |= 0 if ok else 1

@@ -129,6 +129,14 @@ def test_flash_prints_the_bootloader_command(board: str) -> None:
     assert lines == [" ".join(fwcheck.flash_command(board, "/dev/ttyFAKE"))]
 
 
+def test_flash_als_is_the_unos_als_image_and_refused_for_the_mega() -> None:
+    out = run_make("-n", "flash", "PORT=/dev/ttyFAKE", "ALS=1")
+    lines = [ln for ln in out.stdout.splitlines() if "avrdude" in ln]
+    assert lines == [" ".join(fwcheck.flash_command("uno", "/dev/ttyFAKE", fwcheck.ALS_FIRMWARE))]
+    mega = run_make("-n", "flash", "PORT=/dev/ttyFAKE", "ALS=1", "BOARD=mega")
+    assert mega.returncode != 0 and "the Mega firmware has the correction already" in mega.stderr
+
+
 def test_flash_board_defaults_to_uno() -> None:
     out = run_make("-n", "flash", "PORT=/dev/ttyFAKE")
     lines = [ln for ln in out.stdout.splitlines() if "avrdude" in ln]
@@ -158,10 +166,11 @@ def test_other_targets_do_not_need_port() -> None:
 # ---- size budgets (Uno) ----------------------------------------------------------
 
 
-def test_uno_within_budgets() -> None:
-    s = fwcheck.sizes(fwcheck.read_elf(fwcheck.elf_path("uno")))
+@pytest.mark.parametrize("name", fwcheck.BUDGET_IMAGES)
+def test_uno_within_budgets(name: str) -> None:
+    s = fwcheck.sizes(fwcheck.read_elf(fwcheck.elf_path("uno", name)))
     flash_max, ram_max = fwcheck.UNO_FLASH_MAX_BYTES, fwcheck.UNO_RAM_MAX_BYTES
-    print(f"uno: flash {s.flash} / {flash_max} bytes, static RAM {s.ram} / {ram_max} bytes")
+    print(f"uno/{name}: flash {s.flash} / {flash_max} bytes, static RAM {s.ram} / {ram_max} bytes")
     assert fwcheck.budget_violations(s, flash_max, ram_max) == []
 
 
@@ -211,7 +220,32 @@ def test_platformio_ini_envs() -> None:
         assert env["board"] == board
         assert env["framework"] == ["arduino"]
         assert env["monitor_speed"] == 115200
+    als = envs["uno_als"]
+    assert als["board"] == "uno" and als["platform"] == "atmelavr"
+    assert {"-DIFIT_ALS=1", "-DIFIT_MOTIONCAL=0"} <= set(_flags(als))
     native = envs["native"]
     assert native["platform"] == "native"
     assert native["test_framework"] == "googletest"
     assert "framework" not in native
+
+
+def _flags(env: dict[str, object]) -> list[str]:
+    """An env's build_flags as single words (`--param X` stays one)."""
+    words = " ".join(str(f) for f in env.get("build_flags", [])).split()
+    out: list[str] = []
+    for w in words:
+        if out and out[-1] == "--param":
+            out[-1] += " " + w
+        else:
+            out.append(w)
+    return out
+
+
+def test_platformio_builds_with_the_offline_builds_size_flags() -> None:
+    """One source of truth for the flags that decide whether the Uno image fits."""
+    text = (ROOT / "mk" / "avr.mk").read_text(encoding="utf-8")
+    start = text.index("AVR_OPT ?=") + len("AVR_OPT ?=")
+    line = text[start : text.index("\navr_common_flags", start)].replace("\\\n", " ")
+    wanted = [*_flags({"build_flags": [line]}), "-DIFIT_AFTER_FP_SECTION=1"]
+    for name in ("uno", "uno_als", "megaatmega2560"):
+        assert set(wanted) <= set(_flags(pio_envs()[name])), name

@@ -17,15 +17,16 @@ pytestmark = pytest.mark.skipif(
 )
 
 
-def budget_image() -> Path:
-    elf = fwcheck.elf_path("uno")
+def budget_image(name: str) -> Path:
+    elf = fwcheck.elf_path("uno", name)
     if not elf.exists():
-        pytest.skip(f"{elf.relative_to(fwcheck.ROOT)} not built (make firmware)")
+        pytest.skip(f"{elf.relative_to(fwcheck.ROOT)} not built (make test-firmware)")
     return elf
 
 
-def test_static_ram_plus_deepest_stack_within_budget(tmp_path: Path) -> None:
-    elf = budget_image()
+@pytest.mark.parametrize("name", fwcheck.BUDGET_IMAGES)
+def test_static_ram_plus_deepest_stack_within_budget(tmp_path: Path, name: str) -> None:
+    elf = budget_image(name)
     f = fwstack.measure(elf, tmp_path)
     budget = fwstack.UNO_RAM_PLUS_STACK_MAX_BYTES
     print(f"{elf.relative_to(fwcheck.ROOT)}: static {f.static_ram} + stack {f.max_stack}"

@@ -153,6 +153,11 @@ IFIT_DEV_CMD(ifit_dev_cmd_stream) {
     return IFIT_ERR_BAD_ARGS;
   }
   const uint8_t kind = (uint8_t)a[0].i;
+#if !IFIT_MOTIONCAL
+  if (kind == IFIT_DEV_STREAM_MOTIONCAL) {
+    return IFIT_ERR_BAD_ARGS;  /* built without MotionCal mode */
+  }
+#endif
   if (kind != IFIT_DEV_STREAM_RAW && kind != IFIT_DEV_STREAM_MOTIONCAL && !ifit_dev_has_cal(dev)) {
     return IFIT_ERR_NO_CAL;
   }
@@ -162,7 +167,9 @@ IFIT_DEV_CMD(ifit_dev_cmd_stream) {
   dev->stream_kind = kind;
   dev->stream_rate = (uint8_t)(a[1].i != 0 ? a[1].i : (STREAM_DEFAULT_HZ < max_hz ? STREAM_DEFAULT_HZ : max_hz));
   dev->flags = (uint8_t)((dev->flags | IFIT_DEV_F_STREAM_SYNC) & ~IFIT_DEV_F_LOST);
+#if IFIT_MOTIONCAL
   dev->mc_len = 0;
+#endif
   ifit_dev_mc_remember(dev);  /* a MotionCal stream resumes after a reset */
   return ok_line(dev, IFIT_P("ok streaming kind=" F_NAME AT0 N_KIND " rate=" F_U8 "\x01" "\n"),
                  &dev->stream_kind);

@@ -242,6 +242,7 @@ void ifit_dev_use_cal(ifit_device *dev, const ifit_record *r, uint8_t saved);
 #define IFIT_DEV_MC_TAKEN   0x02u  /* ... this byte is part of a candidate packet: not for the shell */
 /* One received byte, in MotionCal mode: IFIT_DEV_MC_* bits. A complete
  * packet with a good CRC is converted, validated, used, stored and echoed. */
+#if IFIT_MOTIONCAL
 uint8_t ifit_dev_mc_byte(ifit_device *dev, uint8_t c);
 /* The `Raw:` line of one sample. */
 void ifit_dev_mc_line(const ifit_device *dev, const int16_t mag[3], const int16_t accel[3]);
@@ -251,6 +252,14 @@ void ifit_dev_mc_echo(const ifit_device *dev);
 void ifit_dev_mc_remember(const ifit_device *dev);
 /* At boot: resumes a remembered MotionCal stream. */
 void ifit_dev_mc_boot(ifit_device *dev);
+#else
+/* Without MotionCal mode its stream is never started (`stream motioncal` is
+ * bad_args), so these are never reached with work to do. */
+#define ifit_dev_mc_byte(dev, c) ((void)(dev), (void)(c), (uint8_t)0)
+#define ifit_dev_mc_line(dev, mag, accel) ((void)0)
+#define ifit_dev_mc_remember(dev) ((void)(dev))
+#define ifit_dev_mc_boot(dev) ((void)(dev))
+#endif
 
 /* ---- stream (ifit_dev_stream.c) ----------------------------------------- */
 /* The `s` line of the current kind for one sample, if it is due. */

@@ -14,6 +14,8 @@
 #include "ifit_dev_int.h"
 #include "ifit_text.h"
 
+#if IFIT_MOTIONCAL
+
 #define MAGIC0 117u  /* 'u' */
 #define MAGIC1 84u   /* 'T' */
 
@@ -174,3 +176,5 @@ void ifit_dev_mc_boot(ifit_device *dev) {
     dev->stream_rate = rate < dev->set.mag_odr ? rate : dev->set.mag_odr;
   }
 }
+
+#endif /* IFIT_MOTIONCAL */

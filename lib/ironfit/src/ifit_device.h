@@ -94,6 +94,13 @@ typedef struct {
   const char *board;            /* "uno" or "mega", RAM string */
 } ifit_dev_io;
 
+/* Build option: IFIT_MOTIONCAL 0 leaves MotionCal mode out (about 1 KB of
+ * AVR flash: on the Uno, the room the noise-bias correction IFIT_ALS needs;
+ * build/avr/uno/ironfit-als.elf). `stream motioncal` is then bad_args. */
+#ifndef IFIT_MOTIONCAL
+#define IFIT_MOTIONCAL 1
+#endif
+
 /* Stream kinds (IFIT_DEV_STREAM_NONE: not streaming). */
 #define IFIT_DEV_STREAM_NONE    0
 #define IFIT_DEV_STREAM_RAW     1
@@ -118,8 +125,10 @@ typedef struct {
   ifit_record       cal;          /* calibration in use; model 0 (auto): the identity */
   ifit_engine       eng;
   ifit_shell        shell;
+#if IFIT_MOTIONCAL
   uint8_t           mc_len;       /* bytes of a candidate MotionCal packet in mc_buf */
   uint8_t           mc_buf[68];   /* a candidate MotionCal packet (IFIT_DEV_MC_PACKET) */
+#endif
 } ifit_device;
 
 /* Applies the default settings (io->apply), loads the stored calibration
