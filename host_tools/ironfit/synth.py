@@ -1,8 +1,10 @@
 """Synthetic recordings with a known truth (frames: ironfit.frames, docs/CSV.md).
 
 The magnetometer reads m = A h + b + noise with h the unit field direction in
-the body frame, A = field * W (W the soft-iron matrix, det 1 unless given),
-b the hard iron, all in raw counts; the accelerometer reads +1 g up. Values
+the body frame, A = field * W Q^T (W the soft-iron matrix, det 1 unless
+given; Q the magnetometer chip's misalignment, identity unless
+misalignment_deg is set), b the hard iron, all in raw counts; the
+accelerometer reads +1 g up along the body axes. Values
 are rounded to int16 counts and clipped to the int16 range (clipped samples
 are counted in the truth).
 """
@@ -11,6 +13,7 @@ from __future__ import annotations
 
 import json
 from dataclasses import asdict, dataclass
+from dataclasses import field as _default
 from pathlib import Path
 from typing import Any
 
@@ -23,6 +26,10 @@ COVERAGES = ("sphere", "hemisphere", "band", "yaw")
 MAX_TILT_DEG = {"hemisphere": 90.0, "band": 30.0, "yaw": 0.0}
 INT16_MIN, INT16_MAX = -32768, 32767
 TRUTH_FORMAT = "ironfit-synth-truth/1"
+
+
+def _axis_ok(axis: tuple[float, ...] | None) -> bool:
+    return axis is None or (len(axis) == 3 and float(np.linalg.norm(axis)) > 0.0)
 
 
 @dataclass(frozen=True)
@@ -44,6 +51,11 @@ class SynthOptions:
     counts_per_g: float = 16384.0  # accelerometer sensitivity, counts per g
     coverage: str = "sphere"  # orientations: sphere, hemisphere, band (tilt <= 30), yaw
     outliers: float = 0.0  # fraction of samples with a spike of 1..3 x field added
+    # The magnetometer chip rotated by this angle (degrees) against the body /
+    # accelerometer axes, about misalignment_axis (body frame; None = a random
+    # axis from its own generator, so every other draw stays what it was).
+    misalignment_deg: float = 0.0
+    misalignment_axis: tuple[float, float, float] | None = None
 
     def check(self) -> None:
         """ValueError naming the first option out of range."""
@@ -59,6 +71,7 @@ class SynthOptions:
             (0 <= self.outliers <= 1, "outliers must be a fraction 0..1"),
             (self.axes is None or min(self.axes) > 0, "axes must be positive"),
             (self.soft_iron is None or len(self.soft_iron) == 9, "soft_iron needs 9 numbers"),
+            (_axis_ok(self.misalignment_axis), "misalignment_axis needs 3 numbers, not all zero"),
         ]
         for ok, message in rules:
             if not ok:
@@ -78,10 +91,13 @@ class Truth:
     a: np.ndarray  # 3x3, counts
     b: np.ndarray  # counts
     field: float  # counts
-    soft_iron: np.ndarray  # W, A = field * W
+    soft_iron: np.ndarray  # W, A = field * W Q^T
     clipped_samples: int  # samples with any value clipped to the int16 range
     outlier_samples: int
     options: SynthOptions
+    # Q: the magnetometer's axes in the body frame (columns); a magnetometer
+    # reads Q^T v of a body-frame vector v. Identity without misalignment.
+    misalignment: np.ndarray = _default(default_factory=lambda: np.eye(3))
 
     @property
     def radius(self) -> float:
@@ -90,7 +106,12 @@ class Truth:
 
     @property
     def a_inv_symmetric(self) -> np.ndarray:
-        """The symmetric calibration sqrtm((A A^T)^-1) that every ironfit fit estimates."""
+        """The symmetric calibration sqrtm((A A^T)^-1) that every ironfit fit estimates.
+
+        With a misalignment Q (and a symmetric W) it maps m - b to Q^T h, not
+        h: it inverts field * W, and the rotation Q^T is invisible to the
+        magnetometer (docs/MODELS.md, "Accelerometer alignment (host)").
+        """
         e, vecs = np.linalg.eigh(np.linalg.inv(self.a @ self.a.T))
         return (vecs * np.sqrt(e)) @ vecs.T
 
@@ -104,6 +125,7 @@ class Truth:
             "radius": self.radius,
             "A_inv_symmetric": self.a_inv_symmetric.tolist(),
             "soft_iron": self.soft_iron.tolist(),
+            "misalignment": self.misalignment.tolist(),
             "n": self.options.n,
             "clipped_samples": self.clipped_samples,
             "outlier_samples": self.outlier_samples,
@@ -140,6 +162,23 @@ def _soft_iron(opts: SynthOptions, rng: np.random.Generator) -> np.ndarray:
     return rot @ np.diag(axes) @ rot.T
 
 
+# Stream of the random misalignment axis: a generator of its own (seeded by the
+# seed and this tag) so that adding a misalignment changes no other draw.
+_MISALIGNMENT_STREAM = 0x4D495341
+
+
+def _misalignment(opts: SynthOptions) -> np.ndarray:
+    """Q, the magnetometer's axes in the body frame: a rotation by misalignment_deg."""
+    if opts.misalignment_deg == 0.0:
+        return np.eye(3)
+    if opts.misalignment_axis is not None:
+        axis = np.array(opts.misalignment_axis, dtype=float)
+    else:
+        axis = np.random.default_rng((opts.seed, _MISALIGNMENT_STREAM)).normal(size=3)
+    angle = np.radians(np.array([opts.misalignment_deg]))
+    return frames.axis_angle(axis[None, :], angle)[0]
+
+
 def _orientations(opts: SynthOptions, rng: np.random.Generator) -> np.ndarray:
     if opts.coverage == "sphere":
         return frames.random_rotations(rng, opts.n)
@@ -158,7 +197,10 @@ def generate(opts: SynthOptions) -> Synthetic:
     opts.check()
     rng = np.random.default_rng(opts.seed)
     soft = _soft_iron(opts, rng)
+    misalignment = _misalignment(opts)
     a = opts.field * soft
+    if opts.misalignment_deg != 0.0:  # skipped at 0: A stays bit-identical to before
+        a = a @ misalignment.T
     if opts.hard_iron is not None:
         b = np.array(opts.hard_iron, dtype=float)
     else:
@@ -185,6 +227,7 @@ def generate(opts: SynthOptions) -> Synthetic:
         clipped_samples=int(np.count_nonzero(mag_clip | accel_clip)),
         outlier_samples=n_out,
         options=opts,
+        misalignment=misalignment,
     )
     return Synthetic(mag_i, accel_i, frames.heading_of(rot), truth)
 

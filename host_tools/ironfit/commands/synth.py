@@ -20,6 +20,8 @@ soft-iron matrix; every option). Frames and signs: docs/CSV.md.
 Soft iron: random axis lengths with ratio up to --max-ratio along random axes,
 or --axes (with --rotation none: along the body axes), or a full --soft-iron
 matrix. Hard iron: --hard-iron, or random within +-max-hard-iron counts.
+A misaligned magnetometer chip: --misalignment DEG (about a random axis, or
+--misalignment-axis).
 """
 DEFAULTS = synth.SynthOptions()
 
@@ -121,6 +123,20 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         metavar="F",
         help="fraction of samples with a spike of 1..3 x field added (default 0)",
     )
+    add(
+        "--misalignment",
+        type=float,
+        default=d.misalignment_deg,
+        metavar="DEG",
+        help="magnetometer chip rotated by DEG degrees against the accelerometer / body axes "
+        "(default 0)",
+    )
+    add(
+        "--misalignment-axis",
+        type=_numbers(3),
+        metavar="X,Y,Z",
+        help="axis of that rotation in the body frame (default: random)",
+    )
     add("--json", action="store_true", help="print the truth as one JSON object")
 
 
@@ -128,6 +144,7 @@ def options_from(args: argparse.Namespace) -> synth.SynthOptions:
     names = {f.name for f in fields(synth.SynthOptions)}
     given = {k: v for k, v in vars(args).items() if k in names}
     given["inclination_deg"] = args.inclination
+    given["misalignment_deg"] = args.misalignment
     return synth.SynthOptions(**given)
 
 
