@@ -19,6 +19,7 @@ include mk/avr.mk
 -include mk/avr_tests.mk
 -include mk/demo.mk
 -include mk/accuracy.mk
+-include mk/heading.mk
 
 .PHONY: help test bench clean
 help:
