@@ -1,0 +1,242 @@
+"""Accelerometer alignment (ironfit.align), the heading metrics, synth's misalignment option
+and the heading benchmark (bench/heading)."""
+
+from __future__ import annotations
+
+import json
+import sys
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from ironfit import align, csvio, frames, metrics, reference, synth
+from ironfit.errors import CoreLibraryError
+from ironfit.result import FitResult
+
+REPO = Path(__file__).resolve().parents[2]
+sys.path.insert(0, str(REPO / "bench" / "heading"))
+
+import run_heading  # noqa: E402
+
+# Tolerance on the recovered rotation, degrees. On sphere recordings of 1,000
+# samples at 0.5% noise the estimate's standard error is 0.0175 deg per axis
+# (Alignment.sigma_deg); the 3-D angle error is then chi(3)-distributed with
+# median 1.54 sigma = 0.027 deg (measured over seeds 1..40: median 0.028, worst
+# 0.055). 0.1 deg is 5.7 sigma: a correct estimator passes (p ~ 1e-6), one off
+# by a tenth of the 5-degree misalignment fails.
+ROTATION_TOL_DEG = 0.1
+
+
+def recording(**changes: object) -> synth.Synthetic:
+    opts = synth.SynthOptions(n=1000, seed=3, noise=0.005)
+    return synth.generate(replace(opts, **changes))
+
+
+def truth_calibration(s: synth.Synthetic) -> FitResult:
+    """The best a magnetometer-only fit can do: the truth's symmetric A_inv."""
+    t = s.truth
+    return FitResult(
+        status="ok", model="full", engine="truth", n=len(s.mag), a_inv=t.a_inv_symmetric, b=t.b,
+        field=t.field,
+    )
+
+
+def exact_vectors(rotation: np.ndarray, n: int = 200, dip_deg: float = 60.0) -> tuple:
+    """Noise-free (h_calibrated, g) of n random orientations with h_body = rotation h_cal."""
+    rot = frames.random_rotations(np.random.default_rng(5), n)
+    world_to_body = np.transpose(rot, (0, 2, 1))
+    h_body = world_to_body @ frames.field_direction(dip_deg)
+    return h_body @ rotation, world_to_body @ frames.UP  # rows: rotation^T h_body
+
+
+@pytest.mark.parametrize("seed", [1, 2, 3])
+def test_known_misalignment_is_recovered(seed):
+    s = recording(seed=seed, misalignment_deg=5.0)
+    fit = reference.fit(s.mag.astype(float))
+    a = align.estimate_for(fit, s.mag, s.accel)
+    q = s.truth.misalignment
+    assert align.rotation_angle_deg(q) == pytest.approx(5.0)
+    assert align.rotation_angle_deg(a.rotation.T @ q) < ROTATION_TOL_DEG
+    assert a.dip_deg == pytest.approx(60.0, abs=0.05)  # the synth's inclination
+    assert a.sigma_deg < 0.05 and a.lever > 0.25  # whole sphere: well determined
+
+
+def test_zero_misalignment_gives_near_identity():
+    s = recording()
+    a = align.estimate_for(truth_calibration(s), s.mag, s.accel)
+    assert a.angle_deg < ROTATION_TOL_DEG
+
+
+def test_large_rotation_exactly_from_noise_free_vectors():
+    # 150 degrees: Gauss-Newton from identity alone would not get there; the TLS start does.
+    q = frames.axis_angle(np.array([[1.0, 2.0, 3.0]]), np.radians([150.0]))[0]
+    h, g = exact_vectors(q)
+    a = align.estimate_alignment(h, g)
+    assert np.allclose(a.rotation, q, atol=1e-9)
+    assert a.dip_deg == pytest.approx(60.0, abs=1e-9)
+    assert a.residual_deg < 1e-9
+
+
+@pytest.mark.parametrize("dip_deg", [0.0, -40.0])
+def test_equator_and_south(dip_deg):
+    # g . R h = -sin(dip) = 0 at the equator: the estimate must not divide by it.
+    q = frames.axis_angle(np.array([[0.0, 1.0, 1.0]]), np.radians([7.0]))[0]
+    h, g = exact_vectors(q, dip_deg=dip_deg)
+    a = align.estimate_alignment(h * 5000.0, g * 16384.0)  # counts: only directions matter
+    assert np.allclose(a.rotation, q, atol=1e-9)
+    assert a.dip_deg == pytest.approx(dip_deg, abs=1e-9)
+
+
+def test_level_yaw_only_recording_is_refused():
+    s = recording(coverage="yaw", misalignment_deg=5.0)
+    with pytest.raises(align.AlignmentError, match="rotation about gravity") as info:
+        align.estimate_for(truth_calibration(s), s.mag, s.accel)
+    assert info.value.reason == "unobservable"
+
+
+def test_field_along_gravity_is_refused():
+    # At the magnetic pole the angle between field and gravity is 0 at every
+    # orientation whatever R is: nothing to see.
+    h, g = exact_vectors(np.eye(3), dip_deg=90.0)
+    with pytest.raises(align.AlignmentError) as info:
+        align.estimate_alignment(h, g)
+    assert info.value.reason == "unobservable"
+
+
+def test_too_few_and_bad_input():
+    h, g = exact_vectors(np.eye(3), n=align.MIN_SAMPLES - 1)
+    with pytest.raises(align.AlignmentError, match="at least 12") as info:
+        align.estimate_alignment(h, g)
+    assert info.value.reason == "too_few"
+    h, g = exact_vectors(np.eye(3))
+    for bad_h, bad_g in ((h[:, :2], g), (h, g[:-1]), (np.vstack([h[:-1], [0, 0, 0]]), g)):
+        with pytest.raises(align.AlignmentError) as info:
+            align.estimate_alignment(bad_h, bad_g)
+        assert info.value.reason == "bad_input"
+
+
+def test_aligned_calibration_is_r_a_inv_and_keeps_lengths():
+    s = recording(misalignment_deg=5.0)
+    fit = reference.fit(s.mag.astype(float))
+    a = align.estimate_for(fit, s.mag, s.accel)
+    aligned = align.align_calibration(fit, a)
+    assert np.allclose(aligned.a_inv, a.rotation @ fit.a_inv)
+    assert not np.allclose(aligned.a_inv, aligned.a_inv.T)  # no longer symmetric
+    assert np.allclose(aligned.b, fit.b) and aligned.field == fit.field
+    lengths = [np.linalg.norm(c.calibrate(s.mag), axis=1) for c in (aligned, fit)]
+    assert np.allclose(*lengths)
+    with pytest.raises(ValueError):
+        align.align_calibration(FitResult(status="too_few", model="full", engine="numpy", n=3), a)
+
+
+def test_alignment_fixes_heading():
+    s = recording(misalignment_deg=5.0, misalignment_axis=(1.0, 0.0, 0.0))
+    t = s.truth
+    fit = reference.fit(s.mag.astype(float))
+    aligned = align.align_calibration(fit, align.estimate_for(fit, s.mag, s.accel))
+    plain_err = metrics.heading_error(fit, s.mag, s.accel, s.heading_deg)
+    aligned_err = metrics.heading_error(aligned, s.mag, s.accel, s.heading_deg)
+    # A 5-degree roll of the chip at a dip of 60 degrees: about 5 x tan(60) = 8.7 deg of
+    # heading error at worst on a level board; the noise alone leaves about 0.65 deg RMS.
+    assert plain_err.rms_deg > 4.0 and aligned_err.rms_deg < 1.0
+    plain_turn = metrics.level_turn_error_deg(fit.a_inv, fit.b, t.a, t.b, 60.0)
+    aligned_turn = metrics.level_turn_error_deg(aligned.a_inv, aligned.b, t.a, t.b, 60.0)
+    assert plain_turn > 10.0 and aligned_turn < 0.5
+
+
+def test_level_turn_error():
+    s = recording(noise=0.0, misalignment_deg=5.0, misalignment_axis=(0.0, 0.0, 1.0))
+    t = s.truth
+    exact = np.linalg.inv(t.a)
+    assert metrics.level_turn_error_deg(exact, t.b, t.a, t.b, 60.0) < 1e-9
+    # A rotation about the board's z axis only offsets a level heading: turns stay right ...
+    assert metrics.level_turn_error_deg(t.a_inv_symmetric, t.b, t.a, t.b, 60.0) < 1e-9
+    # ... but every level heading is 5 degrees off (tilted, the error varies).
+    level = recording(
+        noise=0.0, accel_noise=0.0, coverage="yaw", misalignment_deg=5.0,
+        misalignment_axis=(0.0, 0.0, 1.0),
+    )
+    err = metrics.heading_error(truth_calibration(level), level.mag, level.accel, level.heading_deg)
+    # 0.5-count rounding of a 3,000-count horizontal field: 0.01 degrees.
+    assert err.rms_deg == pytest.approx(5.0, abs=0.02)
+    assert err.worst_deg == pytest.approx(5.0, abs=0.02)
+
+
+def test_heading_difference_wraps():
+    got = metrics.heading_difference_deg(np.array([1.0, 359.0, 180.0]), np.array([359.0, 1.0, 0.0]))
+    assert got.tolist() == [2.0, -2.0, -180.0]
+
+
+def test_synth_misalignment_zero_is_the_recording_before(tmp_path):
+    # data/synth-sphere-2000.csv was written before the option existed (data/README.md).
+    table = csvio.read_table(REPO / "data" / "synth-sphere-2000.csv")
+    s = synth.generate(synth.SynthOptions(seed=7, max_ratio=1.4, misalignment_deg=0.0))
+    assert np.array_equal(np.asarray(table.values)[:, :6], np.hstack([s.mag, s.accel]))
+    assert np.array_equal(s.truth.misalignment, np.eye(3))
+    assert np.array_equal(s.truth.a, s.truth.field * s.truth.soft_iron)
+
+
+def test_synth_misalignment_changes_only_the_magnetometer():
+    plain = recording(noise=0.0)  # noise-free, so that h below is the true direction
+    turned = recording(noise=0.0, misalignment_deg=5.0, misalignment_axis=(0.0, 1.0, 1.0))
+    q = turned.truth.misalignment
+    assert np.allclose(q @ q.T, np.eye(3)) and np.linalg.det(q) == pytest.approx(1.0)
+    assert np.allclose(q @ [0.0, 1.0, 1.0], [0.0, 1.0, 1.0])  # about the axis given
+    assert align.rotation_angle_deg(q) == pytest.approx(5.0)
+    assert np.allclose(turned.truth.a, turned.truth.field * turned.truth.soft_iron @ q.T)
+    # Every other draw is the same: orientations, accelerometer, hard iron (and noise).
+    assert np.array_equal(plain.accel, turned.accel)
+    assert np.array_equal(plain.heading_deg, turned.heading_deg)
+    assert np.array_equal(plain.truth.b, turned.truth.b)
+    # m_turned - m_plain = field W (Q^T - I) h, up to the two roundings (< 1 count;
+    # h from the rounded plain samples is off by 0.5 / 6000, a further 0.1 count at most).
+    h = np.linalg.solve(plain.truth.a, (plain.mag - plain.truth.b).T).T
+    predicted = h @ (turned.truth.a - plain.truth.a).T
+    assert np.max(np.abs(predicted)) > 100.0  # the test sees a 5-degree turn
+    assert np.max(np.abs(turned.mag - plain.mag - predicted)) < 1.1
+    assert turned.truth.to_json()["misalignment"] == q.tolist()
+
+
+def test_synth_rejects_a_zero_axis():
+    with pytest.raises(ValueError, match="misalignment_axis"):
+        synth.generate(synth.SynthOptions(misalignment_deg=1.0, misalignment_axis=(0.0, 0.0, 0.0)))
+
+
+def test_heading_bench_saved_table_matches_a_fresh_run():
+    saved = json.loads((REPO / "bench" / "heading" / "results.json").read_text())
+    assert saved["format"] == run_heading.FORMAT
+    try:
+        fit = run_heading.engine_fit(saved["engine"])
+    except CoreLibraryError:
+        pytest.skip("the saved run used the C core, which is not built")
+    case = run_heading.Case("sphere", 0.005, 5.0)
+    fresh = [run_heading.run_trial(case, seed, fit) for seed in (1, 2)]
+    saved_trials = [t for t in saved["trials"] if t["case"] == case.name and t["seed"] in (1, 2)]
+    assert len(saved_trials) == 2
+    for got, want in zip(fresh, saved_trials):
+        for key, value in want.items():
+            if isinstance(value, float):
+                assert getattr(got, key) == pytest.approx(value, rel=1e-6), key
+            else:
+                assert getattr(got, key) == value, key
+    # The summary and the printed table come from the trials the same way.
+    assert saved["summary"] == run_heading.summarize(
+        [run_heading.Trial(**t) for t in saved["trials"]]
+    )
+    text = (REPO / "bench" / "heading" / "RESULTS.md").read_text()
+    for line in run_heading.table_lines(saved["summary"]):
+        assert line in text
+
+
+def test_heading_bench_small_run_shows_the_improvement():
+    cases = [run_heading.Case("sphere", 0.005, 10.0), run_heading.Case("yaw", 0.005, 5.0)]
+    trials = run_heading.run_all(run_heading.engine_fit("numpy"), cases, seeds=(1, 2))
+    rows = run_heading.summarize(trials)
+    sphere, yaw = rows
+    assert sphere["trials"] == 2 and sphere["refused"] == 0
+    assert sphere["plain_rms_median_deg"] > 10.0 > 1.0 > sphere["aligned_rms_median_deg"]
+    assert sphere["alignment_error_median_deg"] < ROTATION_TOL_DEG
+    assert yaw["refused"] == 2 and yaw["aligned_rms_median_deg"] is None
+    assert any("-" in line for line in run_heading.table_lines(rows)[2:])
