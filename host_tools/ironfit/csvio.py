@@ -20,6 +20,8 @@ from .errors import InputError
 MAG_NAMES = ("mx", "my", "mz")
 # Default magnetometer columns by column count, for files without mx,my,mz names.
 DEFAULT_COLUMNS_BY_COUNT = {3: (0, 1, 2), 9: (6, 7, 8)}  # 9: gyro, accel, mag (the seed file)
+ACCEL_NAMES = ("ax", "ay", "az")
+DEFAULT_ACCEL_COLUMNS_BY_COUNT = {9: (3, 4, 5)}  # the seed file's accelerometer
 
 _NUMBER = re.compile(r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?")
 
@@ -162,16 +164,16 @@ def read_table(path: str | Path) -> Table:
     return Table(str(path), names, np.array(rows, dtype=float), np.array(lines))
 
 
-def _column_index(table: Table, token: str) -> int:
+def _column_index(table: Table, token: str, option: str = "--columns") -> int:
     width = table.values.shape[1]
     if token.isdigit():
         index = int(token)
         if index >= width:
-            raise InputError(f"--columns: index {index} out of range: the file has {width} columns")
+            raise InputError(f"{option}: index {index} out of range: the file has {width} columns")
         return index
     if table.names is None or token not in table.names:
         known = ", ".join(table.names) if table.names else "none: the file has no header"
-        raise InputError(f"--columns: no column named {token!r} (names: {known})")
+        raise InputError(f"{option}: no column named {token!r} (names: {known})")
     return table.names.index(token)
 
 
@@ -193,6 +195,33 @@ def choose_columns(table: Table, columns: str | None) -> tuple[int, int, int]:
         f"{table.path}: {width} columns and no mx,my,mz header: say which hold the "
         "magnetometer x, y, z with --columns I,J,K (0-based indices or header names)"
     )
+
+
+def choose_accel_columns(table: Table, columns: str | None) -> tuple[int, int, int]:
+    """The accelerometer x, y, z columns (fit --align): --accel-columns I,J,K, else
+    ax,ay,az by name, else 9 columns -> 3,4,5 (docs/CSV.md)."""
+    if columns is not None:
+        tokens = [t.strip() for t in columns.split(",")]
+        if len(tokens) != 3 or not all(tokens):
+            raise InputError(f"--accel-columns: expected three columns I,J,K, got {columns!r}")
+        i, j, k = (_column_index(table, t, "--accel-columns") for t in tokens)
+        return i, j, k
+    if table.names is not None and all(n in table.names for n in ACCEL_NAMES):
+        i, j, k = (table.names.index(n) for n in ACCEL_NAMES)
+        return i, j, k
+    width = table.values.shape[1]
+    if width in DEFAULT_ACCEL_COLUMNS_BY_COUNT:
+        return DEFAULT_ACCEL_COLUMNS_BY_COUNT[width]
+    raise InputError(
+        f"{table.path}: {width} columns and no ax,ay,az header: say which hold the "
+        "accelerometer x, y, z with --accel-columns I,J,K (0-based indices or header names)"
+    )
+
+
+def read_accel(path: str | Path, columns: str | None = None) -> np.ndarray:
+    """Accelerometer rows (n x 3, as in the file: only their directions are used)."""
+    table = read_table(path)
+    return table.values[:, list(choose_accel_columns(table, columns))]
 
 
 def check_scale(scale: float) -> float:

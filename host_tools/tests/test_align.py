@@ -240,3 +240,50 @@ def test_heading_bench_small_run_shows_the_improvement():
     assert sphere["alignment_error_median_deg"] < ROTATION_TOL_DEG
     assert yaw["refused"] == 2 and yaw["aligned_rms_median_deg"] is None
     assert any("-" in line for line in run_heading.table_lines(rows)[2:])
+
+
+# ---- ironfit fit --align ---------------------------------------------------------------
+
+
+def test_cli_fit_align_finds_the_chips_rotation(cli, tmp_path):
+    synth_run = cli("synth", "m.csv", "-n", "1000", "--misalignment", "5",
+                    "--misalignment-axis", "1,0,0")
+    assert synth_run.code == 0
+    truth = json.loads((tmp_path / "m.truth.json").read_text())
+    run = cli("fit", "m.csv", "--align", "--json")
+    assert run.code == 0
+    obj = run.json()
+    got = obj["alignment"]
+    assert got["status"] == "ok"
+    r, q = np.array(got["R"]), np.array(truth["misalignment"])
+    assert align.rotation_angle_deg(r.T @ q) < ROTATION_TOL_DEG
+    assert np.allclose(got["A_inv_aligned"], r @ np.array(obj["A_inv"]))
+    assert got["dip_deg"] == pytest.approx(60.0, abs=0.05)
+    text = cli("fit", "m.csv", "--align").out
+    assert "align: R turns 4.9" in text or "align: R turns 5.0" in text
+
+
+def test_cli_fit_align_refuses_a_level_recording(cli):
+    assert cli("synth", "y.csv", "--coverage", "yaw").code == 0
+    run = cli("fit", "y.csv", "--align", "--json")
+    assert run.code == 1  # the fit is fine, the alignment is not possible
+    obj = run.json()
+    assert obj["status"] == "ok" and obj["alignment"]["status"] == "unobservable"
+    assert "rotation about gravity" in run.err
+
+
+def test_cli_fit_align_needs_accelerometer_columns(cli, tmp_path):
+    rows = synth.generate(synth.SynthOptions(n=100)).mag
+    (tmp_path / "mag.csv").write_text(
+        "mx,my,mz\n" + "\n".join(",".join(str(v) for v in row) for row in rows) + "\n"
+    )
+    run = cli("fit", "mag.csv", "--align")
+    assert run.code == 2 and "--accel-columns" in run.err
+    assert cli("fit", "mag.csv", "--align", "--accel-columns", "0,1,7").code == 2
+
+
+def test_cli_fit_align_on_the_seed_recording(cli, seed_path):
+    # 9 columns: gyro, accel, mag; the accelerometer is columns 3,4,5 by default.
+    default = cli("fit", seed_path, "--align", "--json").json()["alignment"]
+    named = cli("fit", seed_path, "--align", "--accel-columns", "3,4,5", "--json").json()
+    assert default["status"] == "ok" and named["alignment"]["R"] == default["R"]

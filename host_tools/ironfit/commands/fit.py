@@ -7,7 +7,7 @@ from typing import Any
 
 import numpy as np
 
-from .. import csvio, reference
+from .. import align, csvio, reference
 from ..errors import EXIT_BAD_INPUT, EXIT_FIT_FAILED, EXIT_OK, CoreLibraryError, InputError
 from ..result import MODEL_CHOICES, FitResult
 from ..status import BAD_INPUT
@@ -47,6 +47,18 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--engine", choices=ENGINES, default="numpy", help="default: numpy")
     parser.add_argument("--json", action="store_true", help="print one JSON object (docs/CLI.md)")
     parser.add_argument(
+        "--align",
+        action="store_true",
+        help="also estimate the rotation between the calibrated field and the accelerometer "
+        "(docs/MODELS.md, 'Accelerometer alignment (host)'); needs accelerometer columns",
+    )
+    parser.add_argument(
+        "--accel-columns",
+        metavar="I,J,K",
+        help="accelerometer x,y,z columns for --align (default: ax,ay,az by name; "
+        "9 columns -> 3,4,5)",
+    )
+    parser.add_argument(
         "--report",
         metavar="DIR",
         help="also write pictures and report.html into DIR (docs/PLOTS.md; needs matplotlib)",
@@ -67,6 +79,8 @@ def run(args: argparse.Namespace) -> Outcome:
     if args.report:
         _report_ready(args.report)
     try:
+        # --align: the accelerometer columns are checked before any fit is attempted.
+        accel = csvio.read_accel(args.file, args.accel_columns) if args.align else None
         result = fit_file(args.file, args.columns, args.scale, args.model, args.engine)
     except InputError as exc:
         return _refused(args, BAD_INPUT, str(exc))
@@ -74,15 +88,38 @@ def run(args: argparse.Namespace) -> Outcome:
         return _refused(args, NO_ENGINE, str(exc))
     data = {**result.to_json(), **_context(args)}
     notes = [] if result.ok else [f"ironfit fit: {result.status}: {result.message}"]
+    text = summary(result, args.scale)
+    exit_code = EXIT_OK if result.ok else EXIT_FIT_FAILED
+    if accel is not None and result.ok:
+        data["alignment"], line = alignment_of(args, result, accel)
+        text += "\n" + line
+        if data["alignment"]["status"] != "ok":
+            notes.append(f"ironfit fit --align: {data['alignment']['message']}")
+            exit_code = EXIT_FIT_FAILED
     if args.report:
         data["report"] = write_report(args, result)
         notes.append(f"report: {data['report']}")
-    return Outcome(
-        data=data,
-        text=summary(result, args.scale),
-        exit_code=EXIT_OK if result.ok else EXIT_FIT_FAILED,
-        notes=notes,
+    return Outcome(data=data, text=text, exit_code=exit_code, notes=notes)
+
+
+def alignment_of(
+    args: argparse.Namespace, result: FitResult, accel: np.ndarray
+) -> tuple[dict[str, Any], str]:
+    """--align: the JSON `alignment` object and a summary line (or the refusal)."""
+    samples = csvio.read_samples(args.file, args.columns, args.scale)
+    try:
+        found = align.estimate_for(result, samples.values, accel)
+    except align.AlignmentError as exc:
+        return {"status": exc.reason, "message": str(exc)}, f"  align: {exc.reason}"
+    aligned = align.align_calibration(result, found)
+    obj = {"status": "ok", "message": "", **found.to_json()}
+    obj["A_inv_aligned"] = aligned.a_inv.tolist()
+    line = (
+        f"  align: R turns {found.angle_deg:.3f} deg, dip {found.dip_deg:.3f} deg "
+        f"(residual {found.residual_deg:.3f} deg, weakest axis +-{found.sigma_deg:.3f} deg); "
+        "A_inv_aligned = R A_inv (--json)"
     )
+    return obj, line
 
 
 def _report_ready(out_dir: str) -> None:
