@@ -287,3 +287,54 @@ def test_cli_fit_align_on_the_seed_recording(cli, seed_path):
     default = cli("fit", seed_path, "--align", "--json").json()["alignment"]
     named = cli("fit", seed_path, "--align", "--accel-columns", "3,4,5", "--json").json()
     assert default["status"] == "ok" and named["alignment"]["R"] == default["R"]
+
+
+# ---- the docs quote the saved run --------------------------------------------------------
+
+
+def _saved_summary() -> dict[str, dict]:
+    saved = json.loads((REPO / "bench" / "heading" / "results.json").read_text())
+    return {row["case"]: row for row in saved["summary"]}
+
+
+def _table_rows(text: str, heading: str) -> list[list[str]]:
+    """The cells of the first Markdown table after `heading`, header and rule left out."""
+    after = text.split(heading, 1)[1].splitlines()
+    rows = [line for line in after if line.startswith("|")]
+    start = after.index(rows[0])
+    block = []
+    for line in after[start:]:
+        if not line.startswith("|"):
+            break
+        block.append([c.strip() for c in line.strip("|").split("|")])
+    return block[2:]
+
+
+def _cell(value: float | None, digits: int) -> str:
+    return "refused" if value is None else f"{value:.{digits}f}"
+
+
+def test_readme_heading_table_is_the_saved_run():
+    rows = _table_rows((REPO / "README.md").read_text(), "### Heading with the accelerometer")
+    summary = _saved_summary()
+    names = [f"sphere noise 0.5% mis {m} deg" for m in (0, 2, 5, 10)]
+    assert rows[0] == ["plain fit", *(_cell(summary[n]["plain_rms_median_deg"], 2) for n in names)]
+    assert rows[1][1:] == [_cell(summary[n]["aligned_rms_median_deg"], 2) for n in names]
+
+
+def test_models_heading_table_is_the_saved_run():
+    text = (REPO / "docs" / "MODELS.md").read_text()
+    rows = _table_rows(text.split("## Accelerometer alignment (host)", 1)[1], "**Measured.**")
+    summary = _saved_summary()
+    keys = ("plain_rms_median_deg", "plain_turn_worst_deg", "aligned_rms_median_deg",
+            "aligned_turn_worst_deg")
+    assert len(rows) >= 5
+    for label, *cells in rows:
+        coverage, noise, mis = (p.strip() for p in label.split(","))
+        coverage = "yaw" if coverage == "level yaw-only" else coverage
+        name = f"{coverage} noise {noise.replace(' % noise', '%')} mis {mis}"
+        row = summary[name]
+        want = [_cell(row[k], 2) for k in keys]
+        err = row["alignment_error_median_deg"]
+        want.append("-" if err is None else f"{err:.3f}")
+        assert cells == want, name
