@@ -338,3 +338,17 @@ def test_models_heading_table_is_the_saved_run():
         err = row["alignment_error_median_deg"]
         want.append("-" if err is None else f"{err:.3f}")
         assert cells == want, name
+
+
+def test_heading_figure_data():
+    import figure  # bench/heading/figure.py (its drawing needs matplotlib; its data do not)
+
+    s = synth.generate(figure.CASE.options(figure.SEED))
+    plain = reference.fit(s.mag.astype(float))
+    aligned = align.align_calibration(plain, align.estimate_for(plain, s.mag, s.accel))
+    _, plain_err = figure.level_errors_deg(plain, s.truth.a, s.truth.b)
+    _, aligned_err = figure.level_errors_deg(aligned, s.truth.a, s.truth.b)
+    assert np.max(np.abs(plain_err)) > 5.0 and np.max(np.abs(aligned_err)) < 0.5
+    heading, err = figure.sample_errors_deg(aligned, s.mag, s.accel, s.heading_deg)
+    assert len(heading) == metrics.heading_error(aligned, s.mag, s.accel, s.heading_deg).samples
+    assert np.sqrt(np.mean(err**2)) < 1.0
