@@ -22,17 +22,12 @@ ifit_moments moments_of(const std::vector<synth::Sample> &v) {
   return m;
 }
 
-// ifit_noise_bound on the samples' centred moments (counts^2), at the
-// fit's scale 2^k (k about log2 of the RMS distance from the centre).
+// ifit_noise_bound on the samples' centred moments (counts^2).
 float bound_of(const std::vector<synth::Sample> &v) {
   const ifit_moments m = moments_of(v);
   ifit_centred cd;
   ifit_mom_centre(&m, &cd);
-  ifit_wmom w;
-  w.mu = cd.mu;
-  w.k = static_cast<int8_t>(std::lround(0.5 * std::log2(cd.mu[4] + cd.mu[7] + cd.mu[9])));
-  ifit_reduced r;
-  return ifit_noise_bound(&w, &r);
+  return ifit_noise_bound(&cd);
 }
 
 synth::Truth shape(synth::Rng &rng, double field) {

@@ -33,6 +33,15 @@ static uint8_t params(ifit_model model) {
  * above it the spread is spikes or a moving field, not sensor noise, and
  * the fit is the uncorrected one. */
 #define IFIT_NOISE_MAX_REL2 2.5e-3f
+
+/* The noise variance bound: steps of 1/GRID of trace(cov) / 3 (at least
+ * the covariance's smallest eigenvalue, beyond which the linear block is
+ * indefinite) up to the first that fails, then HALVINGS halvings of that
+ * step. The first step fails below about 3.5% noise; the halvings that
+ * fail find the variance's power of two, the rest refine it: 2^-8 of it
+ * at 1% noise (measured in the bench: 13 Choleskys in all). */
+#define IFIT_BOUND_GRID 256
+#define IFIT_BOUND_HALVINGS 11
 #endif
 
 typedef char ifit_numbers_in_a_row[offsetof(ifit_result, residual_rms) ==
@@ -95,7 +104,11 @@ IFIT_NEAR_FP static ifit_status shape(const ifit_centred *cd, uint8_t dim) {
 }
 
 /* k = round(log2 sigma): sigma^2 in [2^(2k-1), 2^(2k+1)), i.e. k is
- * floor(E / 2) for sigma^2 = f 2^E, f in [1/2, 1). */
+ * floor(E / 2) for sigma^2 = f 2^E, f in [1/2, 1). Out of line where the
+ * noise bound calls it too. */
+#if IFIT_ALS
+IFIT_NOINLINE
+#endif
 static int8_t scale_exponent(float sigma2) {
   int e;
   (void)frexpf(sigma2, &e);
@@ -109,7 +122,7 @@ static int8_t scale_exponent(float sigma2) {
 /* Out of line, as are the stages it calls: inlined into solve_model,
  * their spill slots land past byte 63 of its 400-byte frame, where every
  * access costs the AVR 8 bytes of address arithmetic. */
-IFIT_NOINLINE static ifit_status solve_quadric(ifit_wmom *w, const ifit_reduced *r,
+IFIT_NOINLINE static ifit_status solve_quadric(const ifit_wmom *w, const ifit_reduced *r,
                                                ifit_model model, ifit_branch_work *work,
                                                float *unexplained, ifit_result *out) {
   uint8_t branch = model == IFIT_MODEL_AXIS || model == IFIT_MODEL_FULL ? IFIT_BRANCH_FROBENIUS
@@ -132,7 +145,7 @@ IFIT_NOINLINE static ifit_status solve_quadric(ifit_wmom *w, const ifit_reduced 
   /* mean (D.v)^2 of the corrected S is 1 - delta |v1|^2 (v1^T M' v1 = 1);
    * with a noise correction the samples' own comes from the raw moments */
 #if IFIT_ALS
-  *unexplained = ifit_positive(w->noise_var) ? ifit_raw_mean_square(w, work->quad.v)
+  *unexplained = ifit_positive(w->cd->noise_var) ? ifit_raw_mean_square(w, work->quad.v)
                                              : 1.0f - r->delta * v1_norm2;
 #else
   (void)w;
@@ -152,13 +165,14 @@ typedef struct {
 
 /* The calibration of one model into out (with IFIT_ALS the 3-D models'
  * moments corrected for the noise). */
-static ifit_status solve_model(const ifit_centred *cd, ifit_model model, ifit_result *out) {
+static ifit_status solve_model(ifit_centred *cd, ifit_model model, ifit_result *out) {
   const float *mu = cd->mu;
   solve_frame f;
   f.w.mu = mu;
   f.w.k = scale_exponent(squares(mu, model == IFIT_MODEL_PLANAR ? 2 : 3));
 #if IFIT_ALS
-  f.w.noise_var = model == IFIT_MODEL_PLANAR ? 0.0f : cd->noise_var;
+  f.w.cd = cd;
+  ifit_denoise(cd, model == IFIT_MODEL_PLANAR ? 0.0f : cd->noise_est);
 #endif
   ifit_status st = ifit_reduce(&f.w, model, &f.r);
   if (st == IFIT_OK) {
@@ -177,7 +191,7 @@ static ifit_status solve_model(const ifit_centred *cd, ifit_model model, ifit_re
 }
 
 /* One model on centred moments whose shape check gave `shape_st`. */
-static ifit_status fit_model(const ifit_centred *cd, ifit_status shape_st, ifit_model model,
+static ifit_status fit_model(ifit_centred *cd, ifit_status shape_st, ifit_model model,
                              uint8_t reason, ifit_result *out) {
   zero_numbers(out);
   out->model = model;
@@ -216,7 +230,7 @@ IFIT_NEAR_FP IFIT_NOINLINE static uint8_t bic_lower(float x, uint16_t n, uint8_t
 }
 
 /* Out of line, so its frame is not under the exact centring's. */
-IFIT_NOINLINE static ifit_status fit_auto(const ifit_centred *cd, ifit_result *out) {
+IFIT_NOINLINE static ifit_status fit_auto(ifit_centred *cd, ifit_result *out) {
   const ifit_status shape3 = shape(cd, 3);
   if (shape3 == IFIT_E_COPLANAR) {
     return fit_model(cd, shape(cd, 2), IFIT_MODEL_PLANAR, IFIT_REASON_COPLANAR, out);
@@ -250,18 +264,47 @@ IFIT_NOINLINE static ifit_status fit_auto(const ifit_centred *cd, ifit_result *o
 }
 
 #if IFIT_ALS
-/* ALS's own noise estimate for the centred moments (input units^2). Out
- * of line: its scatter matrix is gone before a solve's frame is made. */
-IFIT_NOINLINE static float noise_var(const ifit_centred *cd) {
-  struct {
-    ifit_wmom w;  /* first: within the AVR's 63-byte reach of the frame pointer */
-    ifit_reduced r;
-  } f;
+/* Whether the full model's S for the correction s2 is positive definite
+ * (a Cholesky factorisation of all of it succeeds). The scatter matrix on
+ * this frame: on the bound's, its scalars would sit past the AVR's 63-byte
+ * reach of the frame pointer. */
+IFIT_NOINLINE static uint8_t definite(const ifit_wmom *w, float s2) {
+  ifit_reduced r;
+  ifit_denoise(w->cd, s2);
+  ifit_scatter(w, IFIT_MODEL_FULL, &r);
+  return ifit_chol(r.f, IFIT_NV);
+}
+
+/* ALS's own noise estimate for the raw centred moments (input units^2):
+ * the largest s2 for which the full model's S(s2') is positive definite on
+ * all of [0, s2] (0 if even the raw S is not), if plausible. The moments
+ * are left corrected by some s2'. Out of line: its scatter matrix is gone
+ * before a solve's frame is made. */
+IFIT_NOINLINE float ifit_noise_bound(ifit_centred *cd) {
+  ifit_wmom w;
   const float sq = squares(cd->mu, 3);
-  f.w.mu = cd->mu;
-  f.w.k = scale_exponent(sq);
-  const float s2 = ifit_noise_bound(&f.w, &f.r);
-  return s2 > IFIT_NOISE_MAX_REL2 * sq ? 0.0f : s2;
+  w.mu = cd->mu;
+  w.k = scale_exponent(sq);
+  w.cd = cd;
+  float step = sq * (1.0f / (3.0f * IFIT_BOUND_GRID));
+  float lo = 0.0f;
+  uint8_t failed = 0;
+  /* trials left: grid steps, then (from the first failure) halvings; none
+   * if even the raw S is not positive definite (noise-free: 0) */
+  uint16_t left = definite(&w, 0.0f) ? IFIT_BOUND_GRID : 0;
+  for (; left; left--) {
+    if (failed) {
+      step *= 0.5f;
+    }
+    const float t = lo + step;
+    if (definite(&w, t)) {
+      lo = t;
+    } else if (!failed) {
+      failed = 1;
+      left = IFIT_BOUND_HALVINGS + 1;
+    }
+  }
+  return lo > IFIT_NOISE_MAX_REL2 * sq ? 0.0f : lo;
 }
 #endif
 
@@ -290,7 +333,10 @@ ifit_status ifit_fit_work(const ifit_moments *m, ifit_model model, ifit_result *
         ifit_centred *cd = (ifit_centred *)work;
         ifit_mom_centre(m, cd);
 #if IFIT_ALS
-        cd->noise_var = noise_var(cd);
+        cd->noise_est = ifit_noise_bound(cd);
+        /* the bound moved the moments: exactly raw again for the checks,
+         * the plain fit and the corrected ones' starting point */
+        ifit_mom_centre(m, cd);
 #endif
         if (is_auto) {
           return fit_auto(cd, out);

@@ -23,13 +23,13 @@ extern "C" {
 #define IFIT_NV 10
 
 /* Mean moments in w coordinates: mu[i] 2^(-k degree(i)); with IFIT_ALS
- * corrected for the noise variance (docs/MODELS.md, "Noise-bias
+ * corrected in place for cd->noise_var (docs/MODELS.md, "Noise-bias
  * correction"). */
 typedef struct {
   const float *mu;  /* mean moments about the integer centre, input units */
   int8_t k;         /* w = (m - c) / 2^k */
 #if IFIT_ALS
-  float noise_var;  /* per-axis noise variance removed, input units^2 (0: none) */
+  ifit_centred *cd; /* the moments' owner, mu == cd->mu */
 #endif
 } ifit_wmom;
 
@@ -50,16 +50,20 @@ typedef struct {
 
 ifit_status ifit_reduce(const ifit_wmom *w, ifit_model model, ifit_reduced *r);
 
-#if IFIT_ALS
-/* ALS's own noise estimate (input units^2): the largest s2 for which the
- * full model's S(s2') is positive definite on all of [0, s2], 0 if even
- * the raw S is not. w->noise_var is spent; r is scratch. */
-float ifit_noise_bound(ifit_wmom *w, ifit_reduced *r);
+/* The model's columns and S / n of them, packed lower, into r. */
+void ifit_scatter(const ifit_wmom *w, ifit_model model, ifit_reduced *r);
 
-/* mean((D.v)^2) over the raw samples: v^T S v with w's moments
- * uncorrected (the residual of an ALS fit is that of the samples);
- * w->noise_var is set to 0. */
-float ifit_raw_mean_square(ifit_wmom *w, const float v[IFIT_NV]);
+#if IFIT_ALS
+/* Moves cd's moments to the correction s2 (input units^2) from the one
+ * they carry, cd->noise_var, which becomes s2. */
+void ifit_denoise(ifit_centred *cd, float s2);
+
+/* ALS's own noise estimate (input units^2, ifit_fit.c): the largest s2 for
+ * which the full model's S(s2') is positive definite on all of [0, s2], 0
+ * if even the raw S is not or s2 is implausibly large (over 0.05^2 of the
+ * mean square distance from the centre). Leaves cd's moments corrected by
+ * some s2'. */
+float ifit_noise_bound(ifit_centred *cd);
 #endif
 
 /* A quadric, after the sign rule, with the eigen-decomposition of Q (dim
@@ -83,6 +87,12 @@ typedef union {
     float w[IFIT_NMAX];                /* K's top eigenvector */
   } solve;
 } ifit_branch_work;
+
+#if IFIT_ALS
+/* mean((D.v)^2) over the raw samples: v^T S v with w's moments moved back
+ * to uncorrected (the residual of an ALS fit is that of the samples). */
+float ifit_raw_mean_square(const ifit_wmom *w, const float v[IFIT_NV]);
+#endif
 
 /* One constraint (IFIT_BRANCH_LG or IFIT_BRANCH_FROBENIUS): the quadric
  * coefficients work->quad.v (with v1^T M' v1 = 1) and |v1|^2 for the

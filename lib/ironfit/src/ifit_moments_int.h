@@ -47,7 +47,9 @@ typedef struct {
   int16_t  c[3];                /* centre, round(S_i / n), ties away from zero, counts */
   float    mu[IFIT_MOM_COUNT];  /* mean of (x-cx)^a (y-cy)^b (z-cz)^c, input units^(a+b+c) */
 #if IFIT_ALS
-  float    noise_var;           /* per-axis noise variance the fit removes, input units^2 */
+  float    noise_var;           /* per-axis noise variance mu is corrected for now, input
+                                   units^2 (ifit_denoise) */
+  float    noise_est;           /* the one the 3-D models' solves remove */
 #endif
 } ifit_centred;
 

@@ -76,21 +76,11 @@ static const int8_t C_TABLE[6][C_DIAG + IFIT_NMAX] IFIT_FLASH = {
 #define IFIT_K_LOCATE 9.5367432e-7f
 
 #if IFIT_ALS
-/* The noise variance bound: steps of 1/GRID of trace(cov) / 3 (at least
- * the covariance's smallest eigenvalue, beyond which the linear block is
- * indefinite) up to the first that fails, then HALVINGS halvings of that
- * step. The first step fails below about 3.5% noise; the halvings that
- * fail find the variance's power of two, the rest refine it: 2^-8 of it
- * at 1% noise (measured in the bench: 13 Choleskys in all). */
-#define IFIT_BOUND_GRID 256
-#define IFIT_BOUND_HALVINGS 11
-
-/* The noise correction (docs/MODELS.md's table): corrected moment t is
- * mu_t plus, for each of its terms, coef s2^p mu_low, with p = 2 for the
- * positive coefficients (whose low moment is mu_0 = 1) and 1 for the
- * others. A term: t, then low | coef << 4 (coef a signed nibble, low a
- * moment of degree <= 2). test_fit checks it against the Hermite
- * expansion. */
+/* The noise correction (docs/MODELS.md's table): the moments corrected
+ * for s2 are mu_t plus, for each of t's terms, coef s2^p mu_low, with p = 2
+ * for the positive coefficients (whose low moment is mu_0 = 1) and 1 for
+ * the others. A term: t, then low | coef << 4 (coef a signed nibble, low a
+ * moment of degree <= 2), sorted by t. */
 #define IFIT_CORRECTION_TERMS 36
 static const uint8_t CORRECTION[IFIT_CORRECTION_TERMS][2] IFIT_FLASH = {
     {4, 0xf0}, {7, 0xf0}, {9, 0xf0}, {10, 0xd1}, {11, 0xf2}, {12, 0xf3},
@@ -100,35 +90,25 @@ static const uint8_t CORRECTION[IFIT_CORRECTION_TERMS][2] IFIT_FLASH = {
     {27, 0xf6}, {28, 0xf5}, {29, 0xd6}, {30, 0xa7}, {30, 0x30}, {31, 0xd8},
     {32, 0xf7}, {32, 0xf9}, {32, 0x10}, {33, 0xd8}, {34, 0xa9}, {34, 0x30}};
 
-/* Mean moment `idx` corrected for the noise variance w->noise_var (the raw one
- * when s2 = 0). */
-IFIT_NOINLINE static float moment(const ifit_wmom *w, uint8_t idx) {
-  const float *mu = w->mu;
-  const float s2 = w->noise_var;
-  float sum = mu[idx];
-  if (ifit_positive(s2)) {
-    const uint8_t *t = CORRECTION[0];
-    for (uint8_t k = 0; k < IFIT_CORRECTION_TERMS; k++, t += 2) {
-      const uint8_t target = ifit_flash_u8(t);
-      if (target > idx) {
-        break;  /* the table is in target order */
-      }
-      if (target == idx) {
-        const uint8_t b = ifit_flash_u8(t + 1);
-        const int8_t coef = (int8_t)((int8_t)b >> 4);
-        float term = (float)coef * s2 * mu[b & 15u];
-        if (coef > 0) {
-          term *= s2;
-        }
-        sum += term;
-      }
+/* The correction is a group (removing s then s' removes s + s'), so the
+ * moments move to s2 from the correction they carry by the table applied
+ * with d = s2 - that, in place: backwards, every low moment (degree <= 2)
+ * is read before its own terms (degree 2, first in the table) change it. */
+IFIT_NEAR_FP IFIT_NOINLINE void ifit_denoise(ifit_centred *cd, float s2) {
+  const float d = s2 - cd->noise_var;
+  cd->noise_var = s2;
+  float *mu = cd->mu;
+  for (const uint8_t(*t)[2] = CORRECTION + IFIT_CORRECTION_TERMS; t != CORRECTION;) {
+    t--;
+    const uint8_t b = ifit_flash_u8(&(*t)[1]);
+    const int8_t coef = (int8_t)((int8_t)b >> 4);
+    float term = (float)coef * d * mu[b & 15u];
+    if (coef > 0) {
+      term *= d;
     }
+    mu[ifit_flash_u8(&(*t)[0])] += term;
   }
-  return sum;
 }
-#define IFIT_MOMENT(w, i) moment(w, i)
-#else
-#define IFIT_MOMENT(w, i) ((w)->mu[i])
 #endif
 
 /* s + entry (ci, cj) of S / n = mean(D D^T) in w coordinates: the moments
@@ -145,7 +125,7 @@ IFIT_NOINLINE static float s_entry(const ifit_wmom *w, uint8_t ci, uint8_t cj, f
     return s;
   }
   const uint8_t info = (uint8_t)(ifit_flash_u8(&MONO[ci]) + ifit_flash_u8(&MONO[cj]));
-  return s + ldexpf(IFIT_MOMENT(w, ifit_flash_u8(&PRODUCT[ifit_pk(ci, cj)])),
+  return s + ldexpf(w->mu[ifit_flash_u8(&PRODUCT[ifit_pk(ci, cj)])],
                     (info >> 3) - (int8_t)(info & 7u) * w->k);
 }
 
@@ -184,12 +164,13 @@ static void columns(ifit_model model, ifit_reduced *r) {
   r->n = (uint8_t)(r->q + r->p);
 }
 
-/* S / n of r's columns, packed lower, into r->f (out of line where the
- * noise bound calls it too). */
+/* The model's columns and S / n of them, packed lower, into r (out of
+ * line where the noise correction calls it too). */
 #if IFIT_ALS
 IFIT_NOINLINE
 #endif
-static void fill(const ifit_wmom *w, ifit_reduced *r) {
+void ifit_scatter(const ifit_wmom *w, ifit_model model, ifit_reduced *r) {
+  columns(model, r);
   float *f = r->f;
   for (uint8_t i = 0; i < r->n; i++) {
     for (uint8_t j = 0; j <= i; j++) {
@@ -200,13 +181,12 @@ static void fill(const ifit_wmom *w, ifit_reduced *r) {
 
 /* Out of line: see solve_quadric in ifit_fit.c (flash). */
 IFIT_NOINLINE ifit_status ifit_reduce(const ifit_wmom *w, ifit_model model, ifit_reduced *r) {
-  columns(model, r);
-  const uint8_t q = r->q, n = r->n;
   /* Where float32 cannot make M + delta I positive definite with the plain
    * ridge, the floor: the second try starts again from the moments, as the
    * first one's factorisation overwrote S. */
   for (uint8_t attempt = 0; attempt < 2; attempt++) {
-    fill(w, r);
+    ifit_scatter(w, model, r);
+    const uint8_t q = r->q, n = r->n;
     if (!ifit_chol_cols(r->f, n, 0, q)) {  /* L22 and Y^T */
       break;
     }
@@ -218,40 +198,8 @@ IFIT_NOINLINE ifit_status ifit_reduce(const ifit_wmom *w, ifit_model model, ifit
 }
 
 #if IFIT_ALS
-/* Whether the full model's S(s2) is positive definite (a Cholesky
- * factorisation of all of it succeeds). */
-IFIT_NOINLINE static uint8_t definite(ifit_wmom *w, ifit_reduced *r, float s2) {
-  w->noise_var = s2;
-  fill(w, r);
-  return ifit_chol(r->f, r->n);
-}
-
-IFIT_NOINLINE float ifit_noise_bound(ifit_wmom *w, ifit_reduced *r) {
-  columns(IFIT_MODEL_FULL, r);
-  const float *mu = w->mu;
-  float step = (mu[4] + mu[7] + mu[9]) * (1.0f / (3.0f * IFIT_BOUND_GRID));
-  float lo = 0.0f;
-  uint8_t failed = 0;
-  /* trials left: grid steps, then (from the first failure) halvings; none
-   * if even the raw S is not positive definite (noise-free: 0) */
-  uint16_t left = definite(w, r, 0.0f) ? IFIT_BOUND_GRID : 0;
-  for (; left; left--) {
-    if (failed) {
-      step *= 0.5f;
-    }
-    const float t = lo + step;
-    if (definite(w, r, t)) {
-      lo = t;
-    } else if (!failed) {
-      failed = 1;
-      left = IFIT_BOUND_HALVINGS + 1;
-    }
-  }
-  return lo;
-}
-
-IFIT_NOINLINE float ifit_raw_mean_square(ifit_wmom *w, const float v[IFIT_NV]) {
-  w->noise_var = 0.0f;
+IFIT_NOINLINE float ifit_raw_mean_square(const ifit_wmom *w, const float v[IFIT_NV]) {
+  ifit_denoise(w->cd, 0.0f);
   float sum = 0.0f;
   for (uint8_t i = 0; i < 10; i++) {
     const float vi = v[ifit_flash_u8(&V_POS[i])];
