@@ -39,7 +39,11 @@ static uint8_t params(ifit_model model) {
  * indefinite) up to the first that fails, then HALVINGS halvings of that
  * step. The first step fails below about 3.5% noise; the halvings that
  * fail find the variance's power of two, the rest refine it: 2^-8 of it
- * at 1% noise (measured in the bench: 13 Choleskys in all). */
+ * at 1% noise (measured in the bench: 13 Choleskys in all). Two steps
+ * (2/768 of trace(cov)) are past the plausible 2.5e-3 of it, so a
+ * bisection of two steps finds the same bound: the same trials less a
+ * failing second step's, and an implausible bound (0) wherever the grid
+ * would have gone on (up to 256 steps). */
 #define IFIT_BOUND_GRID 256
 #define IFIT_BOUND_HALVINGS 11
 #endif
@@ -286,22 +290,16 @@ IFIT_NOINLINE float ifit_noise_bound(ifit_centred *cd) {
   w.mu = cd->mu;
   w.k = scale_exponent(sq);
   w.cd = cd;
-  float step = sq * (1.0f / (3.0f * IFIT_BOUND_GRID));
+  float step = sq * (2.0f / (3.0f * IFIT_BOUND_GRID));
   float lo = 0.0f;
-  uint8_t failed = 0;
-  /* trials left: grid steps, then (from the first failure) halvings; none
-   * if even the raw S is not positive definite (noise-free: 0) */
-  uint16_t left = definite(&w, 0.0f) ? IFIT_BOUND_GRID : 0;
-  for (; left; left--) {
-    if (failed) {
+  /* none if even the raw S is not positive definite (noise-free: 0) */
+  if (definite(&w, 0.0f)) {
+    for (uint8_t k = 0; k <= IFIT_BOUND_HALVINGS; k++) {
       step *= 0.5f;
-    }
-    const float t = lo + step;
-    if (definite(&w, t)) {
-      lo = t;
-    } else if (!failed) {
-      failed = 1;
-      left = IFIT_BOUND_HALVINGS + 1;
+      const float t = lo + step;
+      if (definite(&w, t)) {
+        lo = t;
+      }
     }
   }
   return lo > IFIT_NOISE_MAX_REL2 * sq ? 0.0f : lo;
