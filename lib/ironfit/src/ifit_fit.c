@@ -176,7 +176,11 @@ static ifit_status solve_model(ifit_centred *cd, ifit_model model, ifit_result *
   f.w.k = scale_exponent(squares(mu, model == IFIT_MODEL_PLANAR ? 2 : 3));
 #if IFIT_ALS
   f.w.cd = cd;
-  ifit_denoise(cd, model == IFIT_MODEL_PLANAR ? 0.0f : cd->noise_est);
+  /* planar starts from raw moments: alone on its data, first after the
+   * re-centring (auto solves it only on coplanar data) */
+  if (model != IFIT_MODEL_PLANAR) {
+    ifit_denoise(cd, cd->noise_est);
+  }
 #endif
   ifit_status st = ifit_reduce(&f.w, model, &f.r);
   if (st == IFIT_OK) {
