@@ -149,8 +149,9 @@ IFIT_NOINLINE static ifit_status solve_quadric(const ifit_wmom *w, const ifit_re
   /* mean (D.v)^2 of the corrected S is 1 - delta |v1|^2 (v1^T M' v1 = 1);
    * with a noise correction the samples' own comes from the raw moments */
 #if IFIT_ALS
-  *unexplained = ifit_positive(w->cd->noise_var) ? ifit_raw_mean_square(w, work->quad.v)
-                                             : 1.0f - r->delta * v1_norm2;
+  *unexplained = ifit_positive(IFIT_WMOM_CD(w)->noise_var)
+                     ? ifit_raw_mean_square(w, work->quad.v)
+                     : 1.0f - r->delta * v1_norm2;
 #else
   (void)w;
   *unexplained = 1.0f - r->delta * v1_norm2;
@@ -175,7 +176,6 @@ static ifit_status solve_model(ifit_centred *cd, ifit_model model, ifit_result *
   f.w.mu = mu;
   f.w.k = scale_exponent(squares(mu, model == IFIT_MODEL_PLANAR ? 2 : 3));
 #if IFIT_ALS
-  f.w.cd = cd;
   /* planar starts from raw moments: alone on its data, first after the
    * re-centring (auto solves it only on coplanar data) */
   if (model != IFIT_MODEL_PLANAR) {
@@ -278,7 +278,7 @@ IFIT_NOINLINE static ifit_status fit_auto(ifit_centred *cd, ifit_result *out) {
  * reach of the frame pointer. */
 IFIT_NOINLINE static uint8_t definite(const ifit_wmom *w, float s2) {
   ifit_reduced r;
-  ifit_denoise(w->cd, s2);
+  ifit_denoise(IFIT_WMOM_CD(w), s2);
   ifit_scatter(w, IFIT_MODEL_FULL, &r);
   return ifit_chol(r.f, IFIT_NV);
 }
@@ -293,7 +293,6 @@ IFIT_NOINLINE float ifit_noise_bound(ifit_centred *cd) {
   const float sq = squares(cd->mu, 3);
   w.mu = cd->mu;
   w.k = scale_exponent(sq);
-  w.cd = cd;
   float step = sq * (2.0f / (3.0f * IFIT_BOUND_GRID));
   float lo = 0.0f;
   /* none if even the raw S is not positive definite (noise-free: 0) */

@@ -9,6 +9,9 @@
 #ifndef IFIT_FIT_INT_H
 #define IFIT_FIT_INT_H
 
+#include <stddef.h>
+#include <stdint.h>
+
 #include "ifit_linalg.h"
 #include "ifit_moments_int.h"
 #include "ironfit.h"
@@ -23,15 +26,20 @@ extern "C" {
 #define IFIT_NV 10
 
 /* Mean moments in w coordinates: mu[i] 2^(-k degree(i)); with IFIT_ALS
- * corrected in place for cd->noise_var (docs/MODELS.md, "Noise-bias
- * correction"). */
+ * corrected in place for their owner's noise_var (docs/MODELS.md,
+ * "Noise-bias correction"). */
 typedef struct {
   const float *mu;  /* mean moments about the integer centre, input units */
   int8_t k;         /* w = (m - c) / 2^k */
-#if IFIT_ALS
-  ifit_centred *cd; /* the moments' owner, mu == cd->mu */
-#endif
 } ifit_wmom;
+
+#if IFIT_ALS
+/* The moments' owner, whose noise_var they carry: with IFIT_ALS mu is
+ * always a writable ifit_centred's (ifit_fit_work's scratch), so no pointer
+ * to it is kept (2 B less on a solve's frame). */
+#define IFIT_WMOM_CD(w) \
+  ((ifit_centred *)(void *)((char *)(uintptr_t)(w)->mu - offsetof(ifit_centred, mu)))
+#endif
 
 /* One model's scatter matrix S / n, linear block first (q columns: x, y,
  * (z,) 1; then the p quadratic ones), factored once for both branches:

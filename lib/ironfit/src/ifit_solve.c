@@ -199,7 +199,7 @@ IFIT_NOINLINE ifit_status ifit_reduce(const ifit_wmom *w, ifit_model model, ifit
 
 #if IFIT_ALS
 IFIT_NOINLINE float ifit_raw_mean_square(const ifit_wmom *w, const float v[IFIT_NV]) {
-  ifit_denoise(w->cd, 0.0f);
+  ifit_denoise(IFIT_WMOM_CD(w), 0.0f);
   float sum = 0.0f;
   for (uint8_t i = 0; i < 10; i++) {
     const float vi = v[ifit_flash_u8(&V_POS[i])];
