@@ -302,8 +302,9 @@ static const uint8_t SECTOR_HINT[IFIT_COV_SECTORS] IFIT_FLASH = {  /* by sector 
 
 /* The bins hit (planar: the sectors with a bin hit in any band), and in
  * *hint the direction with the most empty bins (the first on a tie; none
- * when every bin is hit). */
-static IFIT_NOINLINE uint8_t scan_bins(const ifit_engine *e, uint8_t *hint) {
+ * when every bin is hit). After libgcc (IFIT_AFTER_FP): an rcall to its
+ * division. */
+IFIT_AFTER_FP static IFIT_NOINLINE uint8_t scan_bins(const ifit_engine *e, uint8_t *hint) {
   *hint = IFIT_ENG_HINT_NONE;
   if (e->anchor_r == 0u) {
     return 0;

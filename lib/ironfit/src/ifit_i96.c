@@ -38,8 +38,9 @@ void ifit_i96_add_i64(ifit_i96 *acc, int64_t v) {
   ifit_i96_add_bytes(acc, &x, I96_BYTES);
 }
 
-/* 16 x 16 -> 32 bits; out of line, or avr-gcc widens it to a 32 x 32 call. */
-IFIT_NOINLINE static uint32_t mul16(uint16_t a, uint16_t b) {
+/* 16 x 16 -> 32 bits; out of line, or avr-gcc widens it to a 32 x 32 call.
+ * Next to libgcc's multiply (IFIT_NEAR_FP): a 2-byte jump to it. */
+IFIT_NEAR_FP IFIT_NOINLINE static uint32_t mul16(uint16_t a, uint16_t b) {
   return (uint32_t)a * b;
 }
 
