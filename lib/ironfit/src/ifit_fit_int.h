@@ -9,6 +9,9 @@
 #ifndef IFIT_FIT_INT_H
 #define IFIT_FIT_INT_H
 
+#include <stddef.h>
+#include <stdint.h>
+
 #include "ifit_linalg.h"
 #include "ifit_moments_int.h"
 #include "ironfit.h"
@@ -23,15 +26,20 @@ extern "C" {
 #define IFIT_NV 10
 
 /* Mean moments in w coordinates: mu[i] 2^(-k degree(i)); with IFIT_ALS
- * corrected for the noise variance (docs/MODELS.md, "Noise-bias
- * correction"). */
+ * corrected in place for their owner's noise_var (docs/MODELS.md,
+ * "Noise-bias correction"). */
 typedef struct {
   const float *mu;  /* mean moments about the integer centre, input units */
   int8_t k;         /* w = (m - c) / 2^k */
-#if IFIT_ALS
-  float noise_var;  /* per-axis noise variance removed, input units^2 (0: none) */
-#endif
 } ifit_wmom;
+
+#if IFIT_ALS
+/* The moments' owner, whose noise_var they carry: with IFIT_ALS mu is
+ * always a writable ifit_centred's (ifit_fit_work's scratch), so no pointer
+ * to it is kept (2 B less on a solve's frame). */
+#define IFIT_WMOM_CD(w) \
+  ((ifit_centred *)(void *)((char *)(uintptr_t)(w)->mu - offsetof(ifit_centred, mu)))
+#endif
 
 /* One model's scatter matrix S / n, linear block first (q columns: x, y,
  * (z,) 1; then the p quadratic ones), factored once for both branches:
@@ -60,16 +68,20 @@ ifit_status ifit_fit_estimate(const ifit_moments *m, ifit_model model, ifit_resu
 #define ifit_fit_estimate ifit_fit
 #endif
 
-#if IFIT_ALS
-/* ALS's own noise estimate (input units^2): the largest s2 for which the
- * full model's S(s2') is positive definite on all of [0, s2], 0 if even
- * the raw S is not. w->noise_var is spent; r is scratch. */
-float ifit_noise_bound(ifit_wmom *w, ifit_reduced *r);
+/* The model's columns and S / n of them, packed lower, into r. */
+void ifit_scatter(const ifit_wmom *w, ifit_model model, ifit_reduced *r);
 
-/* mean((D.v)^2) over the raw samples: v^T S v with w's moments
- * uncorrected (the residual of an ALS fit is that of the samples);
- * w->noise_var is set to 0. */
-float ifit_raw_mean_square(ifit_wmom *w, const float v[IFIT_NV]);
+#if IFIT_ALS
+/* Moves cd's moments to the correction s2 (input units^2) from the one
+ * they carry, cd->noise_var, which becomes s2. */
+void ifit_denoise(ifit_centred *cd, float s2);
+
+/* ALS's own noise estimate (input units^2, ifit_fit.c): the largest s2 for
+ * which the full model's S(s2') is positive definite on all of [0, s2], 0
+ * if even the raw S is not or s2 is implausibly large (over 0.05^2 of the
+ * mean square distance from the centre). Leaves cd's moments corrected by
+ * some s2'. */
+float ifit_noise_bound(ifit_centred *cd);
 #endif
 
 /* A quadric, after the sign rule, with the eigen-decomposition of Q (dim
@@ -93,6 +105,12 @@ typedef union {
     float w[IFIT_NMAX];                /* K's top eigenvector */
   } solve;
 } ifit_branch_work;
+
+#if IFIT_ALS
+/* mean((D.v)^2) over the raw samples: v^T S v with w's moments moved back
+ * to uncorrected (the residual of an ALS fit is that of the samples). */
+float ifit_raw_mean_square(const ifit_wmom *w, const float v[IFIT_NV]);
+#endif
 
 /* One constraint (IFIT_BRANCH_LG or IFIT_BRANCH_FROBENIUS): the quadric
  * coefficients work->quad.v (with v1^T M' v1 = 1) and |v1|^2 for the
