@@ -177,45 +177,48 @@ def _column_index(table: Table, token: str, option: str = "--columns") -> int:
     return table.names.index(token)
 
 
-def choose_columns(table: Table, columns: str | None) -> tuple[int, int, int]:
-    """The magnetometer x, y, z columns: --columns I,J,K, or the default rule of docs/CSV.md."""
+@dataclass(frozen=True)
+class _Sensor:
+    """How one sensor's x, y, z columns are found (docs/CSV.md)."""
+
+    what: str  # "magnetometer" or "accelerometer"
+    option: str  # the command-line option that names them
+    names: tuple[str, str, str]  # header names found without the option
+    by_count: dict[int, tuple[int, int, int]]  # columns by the file's width, without names
+
+
+def _choose(table: Table, columns: str | None, sensor: _Sensor) -> tuple[int, int, int]:
     if columns is not None:
         tokens = [t.strip() for t in columns.split(",")]
         if len(tokens) != 3 or not all(tokens):
-            raise InputError(f"--columns: expected three columns I,J,K, got {columns!r}")
-        i, j, k = (_column_index(table, t) for t in tokens)
+            raise InputError(f"{sensor.option}: expected three columns I,J,K, got {columns!r}")
+        i, j, k = (_column_index(table, t, sensor.option) for t in tokens)
         return i, j, k
-    if table.names is not None and all(n in table.names for n in MAG_NAMES):
-        i, j, k = (table.names.index(n) for n in MAG_NAMES)
+    if table.names is not None and all(n in table.names for n in sensor.names):
+        i, j, k = (table.names.index(n) for n in sensor.names)
         return i, j, k
     width = table.values.shape[1]
-    if width in DEFAULT_COLUMNS_BY_COUNT:
-        return DEFAULT_COLUMNS_BY_COUNT[width]
+    if width in sensor.by_count:
+        return sensor.by_count[width]
     raise InputError(
-        f"{table.path}: {width} columns and no mx,my,mz header: say which hold the "
-        "magnetometer x, y, z with --columns I,J,K (0-based indices or header names)"
+        f"{table.path}: {width} columns and no {','.join(sensor.names)} header: say which hold"
+        f" the {sensor.what} x, y, z with {sensor.option} I,J,K (0-based indices or header names)"
     )
+
+
+_MAG = _Sensor("magnetometer", "--columns", MAG_NAMES, DEFAULT_COLUMNS_BY_COUNT)
+_ACCEL = _Sensor("accelerometer", "--accel-columns", ACCEL_NAMES, DEFAULT_ACCEL_COLUMNS_BY_COUNT)
+
+
+def choose_columns(table: Table, columns: str | None) -> tuple[int, int, int]:
+    """The magnetometer x, y, z columns: --columns I,J,K, or the default rule of docs/CSV.md."""
+    return _choose(table, columns, _MAG)
 
 
 def choose_accel_columns(table: Table, columns: str | None) -> tuple[int, int, int]:
     """The accelerometer x, y, z columns (fit --align): --accel-columns I,J,K, else
     ax,ay,az by name, else 9 columns -> 3,4,5 (docs/CSV.md)."""
-    if columns is not None:
-        tokens = [t.strip() for t in columns.split(",")]
-        if len(tokens) != 3 or not all(tokens):
-            raise InputError(f"--accel-columns: expected three columns I,J,K, got {columns!r}")
-        i, j, k = (_column_index(table, t, "--accel-columns") for t in tokens)
-        return i, j, k
-    if table.names is not None and all(n in table.names for n in ACCEL_NAMES):
-        i, j, k = (table.names.index(n) for n in ACCEL_NAMES)
-        return i, j, k
-    width = table.values.shape[1]
-    if width in DEFAULT_ACCEL_COLUMNS_BY_COUNT:
-        return DEFAULT_ACCEL_COLUMNS_BY_COUNT[width]
-    raise InputError(
-        f"{table.path}: {width} columns and no ax,ay,az header: say which hold the "
-        "accelerometer x, y, z with --accel-columns I,J,K (0-based indices or header names)"
-    )
+    return _choose(table, columns, _ACCEL)
 
 
 def read_accel(path: str | Path, columns: str | None = None) -> np.ndarray:
