@@ -340,8 +340,8 @@ ifit_status ifit_fit_work(const ifit_moments *m, ifit_model model, ifit_result *
         ifit_centred *cd = (ifit_centred *)work;
         ifit_mom_centre(m, cd);
 #if IFIT_ALS
-        cd->noise_est = 0.0f;  /* the running estimate's: uncorrected */
-        if (correct) {
+        cd->noise_est = 0.0f;  /* the running estimate's, and planar's: uncorrected */
+        if (correct && model != IFIT_MODEL_PLANAR) {
           cd->noise_est = ifit_noise_bound(cd);
           /* the bound moved the moments: exactly raw again for the checks,
            * the plain fit and the corrected ones' starting point */
