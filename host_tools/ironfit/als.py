@@ -46,10 +46,11 @@ from .status import Status
 ENGINE = "numpy"  # float64, as the reference
 MODELS = ("sphere", "axis", "full")
 MOMENT_INDEX = {e: i for i, e in enumerate(EXPONENTS)}
-# Noise-variance bound, the C core's rule (IFIT_ALS): steps of 1/BOUND_GRID of
-# trace(cov) / 3 find the first s2 at which the corrected matrix is not positive definite
-# (it need not stay so beyond a second root), then BOUND_HALVINGS halvings of that step
-# (2^-40 of it here; the board's float32 does 11).
+# Noise-variance bound: steps of 1/BOUND_GRID of trace(cov) / 3 find the first s2 at
+# which the corrected matrix is not positive definite (it need not stay so beyond a second
+# root), then BOUND_HALVINGS halvings of that step (2^-40 of it). The C core (IFIT_ALS)
+# bisects only the first two steps, in 12 trials: the same bound wherever it is plausible
+# (two steps lie past NOISE_MAX_REL), while this one also reports implausible bounds.
 BOUND_GRID = 256
 BOUND_HALVINGS = 40
 # The most per-axis noise ALS's own estimate may claim, as a share of sigma (the samples'
@@ -213,7 +214,7 @@ def noise_var_bound(mom: ScaledMoments) -> float:
     and cannot be beyond the smallest eigenvalue of the sample covariance (the
     corrected covariance of the linear block is that minus s2), which is at most
     trace(cov) / 3. The first s2 that fails is found in steps of 1/BOUND_GRID of that,
-    then by halving the step (the C core's loop, in float64). 0 when even the raw
+    then by halving the step (see BOUND_GRID for the C core's shorter search). 0 when even the raw
     matrix is not positive definite (noise-free data: the matrix is singular).
     """
     if mom.sigma <= 0.0:

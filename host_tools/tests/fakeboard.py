@@ -31,7 +31,8 @@ from types import TracebackType
 
 import numpy as np
 
-from ironfit import als, moments, reference, synth
+from ironfit import moments, reference, synth
+from ironfit.commands.verify import reference_fit
 from ironfit.result import MODELS, FitResult
 from ironfit.status import Status
 
@@ -448,10 +449,7 @@ class FakeBoard:
         self.collection = None
         self.last_sums = moments.moment_sums(np.array(c.samples, dtype=int).reshape(-1, 3))
         samples = np.array(c.samples, dtype=int).reshape(-1, 3)
-        if self.als:
-            result = als.board_reference(samples, c.model)
-        else:
-            result = reference.fit(samples.astype(float), c.model)
+        result = reference_fit(samples, c.model, bool(self.als))  # what verify expects
         self.state = "done" if result.ok else "failed"
         return c, result
 

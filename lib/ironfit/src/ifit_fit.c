@@ -34,16 +34,14 @@ static uint8_t params(ifit_model model) {
  * the fit is the uncorrected one. */
 #define IFIT_NOISE_MAX_REL2 2.5e-3f
 
-/* The noise variance bound: steps of 1/GRID of trace(cov) / 3 (at least
- * the covariance's smallest eigenvalue, beyond which the linear block is
- * indefinite) up to the first that fails, then HALVINGS halvings of that
- * step. The first step fails below about 3.5% noise; the halvings that
- * fail find the variance's power of two, the rest refine it: 2^-8 of it
- * at 1% noise (measured in the bench: 13 Choleskys in all). Two steps
- * (2/768 of trace(cov)) are past the plausible 2.5e-3 of it, so a
- * bisection of two steps finds the same bound: the same trials less a
- * failing second step's, and an implausible bound (0) wherever the grid
- * would have gone on (up to 256 steps). */
+/* The noise variance bound: a bisection of [0, 2 GRID steps], a GRID step
+ * being 1/GRID of trace(cov) / 3 (at least the covariance's smallest
+ * eigenvalue, beyond which the linear block is indefinite), in HALVINGS + 1
+ * trials (13 Choleskys with the one at 0). Two steps (2/768 of trace(cov))
+ * already lie past the plausible 2.5e-3 of it, so nothing plausible is out
+ * of reach; the matrix need not stay indefinite beyond a second root, but
+ * within one step it does on every bench data set. HALVINGS resolves the
+ * variance to 2^-8 of it at 1% noise. */
 #define IFIT_BOUND_GRID 256
 #define IFIT_BOUND_HALVINGS 11
 #endif
