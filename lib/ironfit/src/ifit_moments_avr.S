@@ -7,13 +7,17 @@
  * bit for bit, as the portable C in ifit_moments.c (test/avr_moments runs
  * both in simavr and compares them); it exists because avr-gcc turns 64- and
  * 96-bit arithmetic into library calls that cost about 15,000 cycles a
- * sample, almost four times this routine (about 4,000).
+ * sample, two and a half times this routine (about 5,900).
  *
  * Method: sign-magnitude. |x|,|y|,|z| (16 bit) and the six degree-2
- * magnitudes |q| (<= 2^30) are kept in a stack frame with their signs; every
- * higher monomial is |q|*|v| or |q|*|q| by the hardware 8x8 multiplier
- * (product scanning into P0..P7), then added to or subtracted from its
- * little-endian two's complement accumulator. The accumulators are walked in
+ * magnitudes |q| (<= 2^30) are kept in a stack frame with their signs, all
+ * as 4-byte magnitudes; every monomial of degree 2 to 4 is one 4 x 4 byte
+ * product of two of them by the hardware 8x8 multiplier (product scanning
+ * into P0..P7), then added to or subtracted from its little-endian two's
+ * complement accumulator. One product routine and one accumulate serve
+ * every degree (the zero high bytes of the smaller factors cost about 1,400
+ * cycles a sample, and save 340 bytes of flash against a routine per
+ * degree). The accumulators are walked in
  * struct order with Z, so the layout of ifit_moments (n at 0, s1[3] int32 at
  * 4, s2[6] int64 at 16, s3[10] int64 at 64, s4[15] 96-bit at 144) is part of
  * this contract; ifit_moments.c checks the offsets at compile time.
@@ -44,17 +48,19 @@
 #define B3 r25
 
 /* Frame (Y-relative; the first byte is Y+1). Records are sign byte (0/1)
- * then the magnitude, little-endian. */
+ * then the magnitude, 4 bytes little-endian (a coordinate's top two are 0),
+ * so every monomial is one 4 x 4 byte product of two records. */
 #define FR_X 1
-#define FR_Y 4
-#define FR_Z 7
-#define FR_Q0 10        /* xx, xy, xz, yy, yz, zz: 5 bytes each */
-#define FR_Q1 15
-#define FR_Q2 20
-#define FR_Q3 25
-#define FR_Q4 30
-#define FR_Q5 35
-#define FRAME 39
+#define FR_Y 6
+#define FR_Z 11
+#define FR_Q0 16        /* xx, xy, xz, yy, yz, zz */
+#define FR_Q1 21
+#define FR_Q2 26
+#define FR_Q3 31
+#define FR_Q4 36
+#define FR_Q5 41
+#define FRAME 45
+#define QAT r14         /* frame offset of the next q record (degree 2) */
 
 
 /* s1 accumulator at Z (int32) += sign-extended int16 lo:hi; Z += 4 */
@@ -76,77 +82,40 @@
   st Z+, r0
 .endm
 
-/* Z[0..ntotal) += P0..P(nlow-1) (SG == 0) or -= (SG != 0), Z += ntotal.
- * A subtraction adds the ones' complement with a carry in: the low bytes
- * then get acc - P, and a carry out means no borrow. So both signs share one
- * add chain, and the high bytes are touched only when the carry says so (a
- * carry when adding, no carry when subtracting), which is rare: most
- * samples skip them. COM sets the carry, so it is the carry in. */
-.macro ACC_LAZY nlow, ntotal
-  movw r26, r30                        /* X: the end of the accumulator */
-  adiw r26, \ntotal
-  clc
-  tst SG
-  breq 1f
-  .irp i, 2, 3, 4, 5, 6, 7, 8, 9       /* P0..P7 are r2..r9 */
-  com r\i
-  .endr
-1:
-  .irp i, 2, 3, 4, 5, 6, 7, 8, 9
-  .if (\i - 2) < \nlow
-  ld r0, Z
-  adc r0, r\i
-  st Z+, r0
-  .endif
-  .endr
-  brcs 2f
-  tst SG                               /* no carry: a borrow if subtracting */
-  breq 7f
-  rcall prop_dec
-  rjmp 7f
-2:
-  tst SG                               /* carry: a carry if adding */
-  brne 7f
-  rcall prop_inc
-7:
-  movw r30, r26
-.endm
-
-/* q record at \ok = |v_i| * |v_j| with sign s_i ^ s_j (qprod, below),
- * accumulated into s2 at Z */
-.macro Q_PRODUCT oi, oj, ok
+/* A term: |record at OFFA| * |record at OFFB| with the signs' xor, added to
+ * the accumulator at Z (Z moves past it). The B forms keep the first
+ * factor of the previous term (still in A0..A3, SA). */
+.macro QTERM oi, oj      /* degree 2: int64, and the product becomes the next q record */
   ldi OFFA, \oi
   ldi OFFB, \oj
-  ldi A2, \ok
-  rcall qprod
+  rcall qterm
 .endm
 
-.macro MOM3 oq, ov
+.macro MOM3 oq, ov      /* degree 3: int64 */
   ldi OFFA, \oq
   ldi OFFB, \ov
-  rcall mom3
-.endm
-
-.macro MOM4 oa, ob
-  ldi OFFA, \oa
-  ldi OFFB, \ob
-  rcall mom4
-.endm
-
-/* same first factor as the previous MOM4: it is still in A0..A3, SA */
-.macro MOM4SQ oa
-  ldi OFFA, \oa
-  rcall mom4sq
-.endm
-
-.macro MOM4B ob
-  ldi OFFB, \ob
-  rcall mom4b
+  rcall term8
 .endm
 
 .macro MOM3B ov
   ldi OFFB, \ov
-  rcall mom3b
+  rcall term8b
+.endm
+
+.macro MOM4 oa, ob      /* degree 4: 96 bits */
+  ldi OFFA, \oa
+  ldi OFFB, \ob
+  rcall term12
+.endm
+
+.macro MOM4SQ oa
+  ldi OFFA, \oa
+  rcall term12sq
+.endm
+
+.macro MOM4B ob
+  ldi OFFB, \ob
+  rcall term12b
 .endm
 
 /* one partial product a*b into the 3-byte window (w0, w1, w2) */
@@ -191,14 +160,15 @@ ifit_mom_accumulate:
   ldi OFFB, FR_Z
   rcall take16
 
-  /* degree 2: xx xy xz yy yz zz, stored for the higher degrees and
-     accumulated into s2 while still in registers */
-  Q_PRODUCT FR_X, FR_X, FR_Q0
-  Q_PRODUCT FR_X, FR_Y, FR_Q1
-  Q_PRODUCT FR_X, FR_Z, FR_Q2
-  Q_PRODUCT FR_Y, FR_Y, FR_Q3
-  Q_PRODUCT FR_Y, FR_Z, FR_Q4
-  Q_PRODUCT FR_Z, FR_Z, FR_Q5
+  /* degree 2: xx xy xz yy yz zz, stored for the higher degrees */
+  ldi OFFA, FR_Q0
+  mov QAT, OFFA
+  QTERM FR_X, FR_X
+  QTERM FR_X, FR_Y
+  QTERM FR_X, FR_Z
+  QTERM FR_Y, FR_Y
+  QTERM FR_Y, FR_Z
+  QTERM FR_Z, FR_Z
 
   /* degree 3: xxx xxy xxz xyy xyz xzz yyy yyz yzz zzz */
   MOM3 FR_Q0, FR_X
@@ -258,92 +228,86 @@ take16:
 1:
   st X+, OFFA
   st X+, r24
-  st X, r25
+  st X+, r25
+  st X+, ZERO
+  st X, ZERO
   ret
 
-/* degree 2: |v| at frame offset OFFA times |v| at OFFB (16 x 16 bits),
- * stored as the q record at frame offset A2 and added to the int64
- * accumulator at Z (falls through into acc_q) */
-qprod:
-  FRAME_PTR OFFA
-  ld SA, X+
-  ld A0, X+
-  ld A1, X
-  FRAME_PTR OFFB
-  ld SG, X+
-  eor SG, SA
-  ld B0, X+
-  ld B1, X
-  mul A0, B0
-  movw P0, r0
-  clr P2
-  clr P3
-  mul A0, B1
-  add P1, r0
-  adc P2, r1
-  adc P3, ZERO
-  mul A1, B0
-  add P1, r0
-  adc P2, r1
-  adc P3, ZERO
-  mul A1, B1
-  add P2, r0
-  adc P3, r1
-  FRAME_PTR A2
+/* The terms' entry points: the product, then the accumulate with the
+ * accumulator's width in r26 */
+qterm:
+  rcall mula
+  FRAME_PTR QAT          /* the q record: sign and the low 4 bytes (the rest is 0) */
   st X+, SG
   st X+, P0
   st X+, P1
   st X+, P2
   st X, P3
-/* degree 2: the product in P0..P3 into the int64 accumulator at Z (as a
- * 6-byte product, so degrees 2 and 3 share one accumulate) */
-acc_q:
-  clr P4
-  clr P5
-  rjmp acc6_8
-
-/* degree 3: |q| (4 bytes) * |v| (2 bytes) into the int64 accumulator at Z */
-mom3:
-  FRAME_PTR OFFA
-  ld SA, X+
-  ld A0, X+
-  ld A1, X+
-  ld A2, X+
-  ld A3, X
-mom3b:
-  FRAME_PTR OFFB
-  ld SG, X+
-  eor SG, SA
-  ld B0, X+
-  ld B1, X
-  mul A0, B0
-  movw P0, r0
-  clr P2
-  clr P3
-  clr P4
-  clr P5
-  PART A0, B1, P1, P2, P3
-  PART A1, B0, P1, P2, P3
-  PART A1, B1, P2, P3, P4
-  PART A2, B0, P2, P3, P4
-  PART A2, B1, P3, P4, P5
-  PART A3, B0, P3, P4, P5
-  mul A3, B1
-  add P4, r0
-  adc P5, r1
-acc6_8:
-  ACC_LAZY 6, 8
+  ldi r26, 5
+  add QAT, r26
+  rjmp acc8
+term12sq:
+  mov OFFB, OFFA         /* a square: the signs' xor is 0 */
+term12:
+  rcall mula
+  rjmp acc12
+term12b:
+  rcall mulb
+acc12:
+  ldi r26, 12
+  rjmp acc
+term8b:
+  rcall mulb
+  rjmp acc8
+term8:
+  rcall mula
+acc8:
+  ldi r26, 8
+/* Z[0..r26) += P0..P7 (SG == 0) or -= (SG != 0), Z += r26 (8 or 12).
+ * A subtraction adds the ones' complement with a carry in: the low bytes
+ * then get acc - P, and a carry out means no borrow. So both signs share one
+ * add chain, and the high bytes are touched only when the carry says so (a
+ * carry when adding, no carry when subtracting), which is rare: most
+ * samples skip them. COM sets the carry, so it is the carry in. */
+acc:
+  add r26, r30           /* X: the end of the accumulator */
+  mov r27, r31
+  adc r27, ZERO
+  clc
+  tst SG
+  breq 1f
+  .irp i, 2, 3, 4, 5, 6, 7, 8, 9       /* P0..P7 are r2..r9 */
+  com r\i
+  .endr
+1:
+  .irp i, 2, 3, 4, 5, 6, 7, 8, 9
+  ld r0, Z
+  adc r0, r\i
+  st Z+, r0
+  .endr
+  brcs 2f
+  tst SG                               /* no carry: a borrow if subtracting */
+  breq 7f
+  rcall prop_dec
+  rjmp 7f
+2:
+  tst SG                               /* carry: a carry if adding */
+  brne 7f
+  rcall prop_inc
+7:
+  movw r30, r26
   ret
 
-/* degree 4: |q| * |q| (4 x 4 bytes) into the 96-bit accumulator at Z */
-mom4:
+/* |record at OFFA| * |record at OFFB| (4 x 4 bytes) into P0..P7, the signs'
+ * xor into SG; mulb keeps A0..A3 and SA from the last call */
+mula:
   FRAME_PTR OFFA
   ld SA, X+
   ld A0, X+
   ld A1, X+
   ld A2, X+
   ld A3, X
-mom4b:
+mulb:
   FRAME_PTR OFFB
   ld SG, X+
   eor SG, SA
@@ -376,57 +340,7 @@ mom4b:
   mul A3, B3
   add P6, r0
   adc P7, r1
-acc8_12:
-  ACC_LAZY 8, 12
   ret
-
-/* degree 4, a square |q|^2: the six cross products once, doubled, plus
- * the four byte squares (which do not overlap). SG = 0: a square is >= 0. */
-mom4sq:
-  FRAME_PTR OFFA
-  ld SA, X+
-  ld A0, X+
-  ld A1, X+
-  ld A2, X+
-  ld A3, X
-  clr SG
-  clr P0
-  clr P1
-  clr P2
-  clr P3
-  clr P4
-  clr P5
-  clr P6
-  clr P7
-  PART A0, A1, P1, P2, P3
-  PART A0, A2, P2, P3, P4
-  PART A0, A3, P3, P4, P5
-  PART A1, A2, P3, P4, P5
-  PART A1, A3, P4, P5, P6
-  PART A2, A3, P5, P6, P7
-  lsl P1
-  rol P2
-  rol P3
-  rol P4
-  rol P5
-  rol P6
-  rol P7
-  mul A0, A0
-  movw r22, r0
-  mul A1, A1
-  movw r24, r0
-  mul A2, A2
-  movw r26, r0
-  mul A3, A3
-  add P0, r22
-  adc P1, r23
-  adc P2, r24
-  adc P3, r25
-  adc P4, r26
-  adc P5, r27
-  adc P6, r0
-  adc P7, r1
-  rjmp acc8_12
 
 /* carry (+1) / borrow (-1) into Z[..X), stopping when it is absorbed */
 prop_inc:
