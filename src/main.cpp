@@ -85,7 +85,7 @@ void io_apply(void *, const ifit_dev_settings *s, ifit_dev_sensor *out) {
 // The record's storage: the library's EEPROM store (lib/ironfit/src/IronfitEeprom.h),
 // the same one user sketches load the calibration with.
 const ifit_rec_store store = ironfit::eeprom_store(IFIT_EEPROM_BASE);
-const char board_name[] = IFIT_BOARD_NAME;
+const char board_name[] PROGMEM = IFIT_BOARD_NAME;  // ifit_device.h: a flash string
 const ifit_dev_io io = {nullptr, io_write, io_tx_free, io_apply, lsm303d_status_name, &store,
                         board_name};
 

@@ -42,8 +42,8 @@ static inline uint8_t ifit_dev_has_cal(const ifit_device *dev) { return dev->cal
 void ifit_dev_set_identity(ifit_device *dev);
 
 /* ---- the printer (ifit_dev_out.c) --------------------------------------- */
-/* A format is a flash string: bytes 0x20..0x7E and '\n' are text; a byte
- * below 0x20 is a field, followed by the field's offset in `base` (one
+/* A format is a flash string: bytes 0x20..0x7E, '\n' and '\r' (MotionCal's
+ * line end) are text; any other byte below 0x20 is a field, followed by the field's offset in `base` (one
  * byte, any value) and, for F_NAME, by a name list. Fields: */
 #define F_U8    "\x01"  /* uint8_t, decimal */
 #define F_U16   "\x02"  /* uint16_t */
@@ -57,7 +57,7 @@ void ifit_dev_set_identity(ifit_device *dev);
 #define F_SENS  "\x09"  /* uint8_t full scale -> its mgauss per count, 3 decimals */
 #define F_ODR   "\x0B"  /* uint8_t data rate: 3, 6, 12 as 3.125, 6.25, 12.5 */
 #define F_STR   "\x0C"  /* NUL-terminated RAM text at base + offset */
-#define F_BOARD "\x0D"  /* io->board (the offset byte is ignored) */
+#define F_BOARD "\x18"  /* io->board (the offset byte is ignored) */
 #define F_REP3  "\x0E"  /* the next field three times at consecutive offsets, each
                            after a space (no offset byte of its own) */
 #define F_FIX2  "\x12"  /* float, fixed point, 2..5 decimals (0x10 + decimals) */

@@ -40,10 +40,8 @@ static uint16_t crc16(const uint8_t *p, uint8_t n) {
   return crc;
 }
 
-static void crlf(const ifit_device *dev) {
-  ifit_dev_ch(dev, '\r');  /* MotionCal ends a line at CR */
-  ifit_dev_ch(dev, '\n');
-}
+/* MotionCal ends a line at CR: its lines end in CR LF, in their formats. */
+#define CRLF "\r\n"
 
 /* round(count * num / den), ties away from zero, within int16. */
 IFIT_AFTER_FP static IFIT_NOINLINE int16_t scaled(int16_t count, uint16_t num, uint16_t den) {
@@ -66,9 +64,8 @@ void ifit_dev_mc_line(const ifit_device *dev, const int16_t mag[3], const int16_
     v[i] = scaled(count, acc ? anum : mnum, acc ? 4u : 1000u);
   }
   ifit_dev_print(dev, IFIT_P("Raw:" F_I16 "\x00," F_I16 "\x02," F_I16 "\x04," F_I16 "\x06," F_I16
-                             "\x08," F_I16 "\x0A," F_I16 "\x0C," F_I16 "\x0E," F_I16 "\x10"),
+                             "\x08," F_I16 "\x0A," F_I16 "\x0C," F_I16 "\x0E," F_I16 "\x10" CRLF),
                  v);
-  crlf(dev);
 }
 
 void ifit_dev_mc_echo(const ifit_device *dev) {
@@ -83,12 +80,10 @@ void ifit_dev_mc_echo(const ifit_device *dev) {
   /* Cal1: six zeros (no accelerometer and gyroscope offsets: any text with
    * a point reads as 0 to MotionCal), V, B */
   ifit_dev_print(dev, IFIT_P("Cal1:0.0,0.0,0.0,0.0,0.0,0.0," F_FIX4 "\x00,"
-                             F_FIX4 "\x04," F_FIX4 "\x08," F_FIX4 "\x0C"), v);
-  crlf(dev);
+                             F_FIX4 "\x04," F_FIX4 "\x08," F_FIX4 "\x0C" CRLF), v);
   ifit_dev_print(dev, IFIT_P("Cal2:" F_FIX4 "\x10," F_FIX4 "\x14," F_FIX4 "\x18," F_FIX4 "\x1C,"
-                             F_FIX4 "\x20," F_FIX4 "\x24," F_FIX4 "\x28," F_FIX4 "\x2C," F_FIX4 "\x30"),
+                             F_FIX4 "\x20," F_FIX4 "\x24," F_FIX4 "\x28," F_FIX4 "\x2C," F_FIX4 "\x30" CRLF),
                  v);
-  crlf(dev);
 }
 typedef char ifit_dev_check_mc_field[offsetof(ifit_record, field) ==
                                              offsetof(ifit_record, b) + 3u * sizeof(float) ? 1 : -1];
@@ -115,15 +110,16 @@ static void accept(ifit_device *dev) {
   rec.full_scale_gauss = fs;
   const uint8_t st = ifit_rec_validate(&rec);
   if (st != IFIT_REC_OK) {
-    ifit_dev_print(dev, IFIT_P("! motioncal invalid_cal " F_NAME AT0 N_RECST F_MSG(AT0 N_RECMSG)), &st);
-    crlf(dev);  /* as MotionCal's lines: a reader that splits at CR sees it apart */
-    return;     /* the calibration in use stays */
+    /* CR LF as MotionCal's lines: a reader that splits at CR sees it apart */
+    ifit_dev_print(dev, IFIT_P("! motioncal invalid_cal " F_NAME AT0 N_RECST F_MSG(AT0 N_RECMSG) CRLF),
+                   &st);
+    return;  /* the calibration in use stays */
   }
   const uint8_t saved = ifit_dev_save_verified(dev, &rec) == 0u;
   ifit_dev_use_cal(dev, &rec, saved);
   ifit_dev_print(dev, IFIT_P("! motioncal"), NULL);
   ifit_dev_cal_fields(dev, &dev->cal, saved);
-  crlf(dev);
+  ifit_dev_print(dev, IFIT_P(CRLF), NULL);
   ifit_dev_mc_echo(dev);
 }
 

@@ -138,8 +138,12 @@ static void field(const ifit_device *dev, uint8_t code, const uint8_t *b, uint8_
     put_flash(dev, s);
     return;
   }
-  if (code == F_STR[0] || code == F_BOARD[0]) {
-    put_ram(dev, code == F_BOARD[0] ? dev->io->board : (const char *)p);
+  if (code == F_BOARD[0]) {
+    put_flash(dev, dev->io->board);
+    return;
+  }
+  if (code == F_STR[0]) {
+    put_ram(dev, (const char *)p);
     return;
   }
   if (code == F_HEX[0]) {  /* 0x and two lower-case digits, into t */
@@ -196,7 +200,7 @@ void ifit_dev_print(const ifit_device *dev, const char *fmt, const void *base) {
   const uint8_t *b = (const uint8_t *)base;
   uint8_t reps = 1, skip = 0;  /* skip: how many F_IF levels are being skipped */
   for (uint8_t code; (code = ifit_flash_u8(fmt++)) != 0u;) {
-    if (code >= 0x20u || code == '\n') {
+    if (code >= 0x20u || code == '\n' || code == '\r') {
       if (!skip) {
         ifit_dev_ch(dev, (char)code);
       }

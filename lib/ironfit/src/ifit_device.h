@@ -91,7 +91,7 @@ typedef struct {
   const char *(*sensor_name)(uint8_t status);
   const ifit_rec_store *store;  /* EEPROM (docs/RECORD.md): at least 145 bytes, the
                                    record's 144 and the MotionCal mode's byte */
-  const char *board;            /* "uno" or "mega", RAM string */
+  const char *board;            /* "uno" or "mega"; on AVR a flash string (no RAM for it) */
 } ifit_dev_io;
 
 /* Build option: IFIT_MOTIONCAL 0 leaves MotionCal mode out (about 1 KB of

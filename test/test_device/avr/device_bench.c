@@ -95,7 +95,8 @@ static void ee_write(void *ctx, uint16_t a, uint8_t v) {
   eeprom[a] = v;
 }
 static const ifit_rec_store store = {ee_read, ee_write, 0, 0, 1024};
-static const ifit_dev_io io = {0, count_write, 0, apply, sensor_name, &store, "uno"};
+static const char BOARD[] PROGMEM = "uno";  /* ifit_device.h: a flash string on AVR */
+static const ifit_dev_io io = {0, count_write, 0, apply, sensor_name, &store, BOARD};
 static ifit_device dev;
 
 static __attribute__((noinline)) void line(const char *s) {
