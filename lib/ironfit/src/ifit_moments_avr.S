@@ -268,11 +268,15 @@ acc8:
  * then get acc - P, and a carry out means no borrow. So both signs share one
  * add chain, and the high bytes are touched only when the carry says so (a
  * carry when adding, no carry when subtracting), which is rare: most
- * samples skip them. COM sets the carry, so it is the carry in. */
+ * samples skip them; then they get the product's sign extension (0 or
+ * 0xFF in FILL) and the carry. COM sets the carry, so it is the carry in. */
+#define FILL r13
 acc:
   add r26, r30           /* X: the end of the accumulator */
   mov r27, r31
   adc r27, ZERO
+  mov FILL, SG
+  neg FILL
   clc
   tst SG
   breq 1f
@@ -285,18 +289,24 @@ acc:
   adc r0, r\i
   st Z+, r0
   .endr
-  brcs 2f
-  tst SG                               /* no carry: a borrow if subtracting */
-  breq 7f
-  rcall prop_dec
-  rjmp 7f
-2:
-  tst SG                               /* carry: a carry if adding */
-  brne 7f
-  rcall prop_inc
-7:
+  brcs 2f                /* TST and branches keep the carry */
+  tst SG
+  brne 3f                /* no carry: a borrow if subtracting */
+4:
   movw r30, r26
   ret
+2:
+  tst SG
+  brne 4b                /* carry: a carry if adding */
+3:                       /* CPSE keeps it too; Z and X are less than 256 apart */
+  cpse r30, r26
+  rjmp 5f
+  ret
+5:
+  ld r0, Z
+  adc r0, FILL
+  st Z+, r0
+  rjmp 3b
 
 /* |record at OFFA| * |record at OFFB| (4 x 4 bytes) into P0..P7, the signs'
  * xor into SG; mulb keeps A0..A3 and SA from the last call */
@@ -340,28 +350,6 @@ mulb:
   mul A3, B3
   add P6, r0
   adc P7, r1
-  ret
-
-/* carry (+1) / borrow (-1) into Z[..X), stopping when it is absorbed */
-prop_inc:
-  cp r30, r26
-  cpc r31, r27
-  breq 1f
-  ld OFFA, Z
-  inc OFFA
-  st Z+, OFFA
-  breq prop_inc
-1:
-  ret
-prop_dec:
-  cp r30, r26
-  cpc r31, r27
-  breq 1f
-  ld OFFA, Z
-  subi OFFA, 1
-  st Z+, OFFA
-  brcs prop_dec
-1:
   ret
 
 #endif /* __AVR__ && !IFIT_MOM_PORTABLE */
