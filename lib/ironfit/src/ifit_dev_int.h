@@ -158,6 +158,8 @@ extern const char ifit_dev_sub_unsaved[];
 #define AT0 "\x00"
 
 void ifit_dev_print(const ifit_device *dev, const char *fmt, const void *base);
+/* uT per count at full scale fs gauss (F_UT, MotionCal's units): one copy. */
+float ifit_dev_ut_per_count(uint8_t fs);
 void ifit_dev_ch(const ifit_device *dev, char c);
 /* Can a droppable line (`s`, `p`: at most IFIT_DEV_DROP_LINE bytes) go out
  * now? When not, the line is skipped whole: never cut, never blocking. */

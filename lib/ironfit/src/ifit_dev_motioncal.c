@@ -22,11 +22,8 @@
 /* Float indices in the packet (after the two magic bytes). */
 #define PK_V     6   /* magnetometer offsets x, y, z, uT */
 #define PK_B     9   /* field, uT */
-#define PK_COUNT 16
 typedef char ifit_dev_check_mc_buf[sizeof(((ifit_device *)0)->mc_buf) == IFIT_DEV_MC_PACKET ? 1 : -1];
 
-/* uT per count at full scale fs gauss (1 mgauss = 0.1 uT). */
-static float ut_per_count(uint8_t fs) { return ifit_rec_mgauss_per_count(fs) * 0.1f; }
 
 /* CRC-16/MODBUS (reflected 0xA001, from 0xFFFF): 0 over a whole good packet. */
 static uint16_t crc16(const uint8_t *p, uint8_t n) {
@@ -70,7 +67,7 @@ void ifit_dev_mc_line(const ifit_device *dev, const int16_t mag[3], const int16_
 
 void ifit_dev_mc_echo(const ifit_device *dev) {
   const ifit_record *c = &dev->cal;
-  const float u = ut_per_count(c->full_scale_gauss);
+  const float u = ifit_dev_ut_per_count(c->full_scale_gauss);
   /* V = u b and B = u field (b and field are adjacent), W = field A_inv. */
   const float *bf = (const float *)(const void *)((const uint8_t *)c + offsetof(ifit_record, b));
   float v[13];
@@ -91,19 +88,23 @@ typedef char ifit_dev_check_mc_field[offsetof(ifit_record, field) ==
 /* A packet whose CRC is good: converted at the current full scale,
  * validated like `cal set`, then used, stored and echoed. */
 static void accept(ifit_device *dev) {
-  float f[PK_COUNT];
-  memcpy(f, dev->mc_buf + 2, sizeof f);  /* little-endian float32, as the MCU's */
+  /* The packet's floats are read where they lie (little-endian float32, as
+   * the MCU's): no copy of them on the stack. */
+  const uint8_t *f = dev->mc_buf + 2;
   /* A_inv = W / field (W row-major from its diagonal f[10..12] and upper
    * half xy, xz, yz f[13..15]), then b = V / u: 12 floats in a row. */
   static const uint8_t FROM[12] IFIT_FLASH = {10, 13, 14, 13, 11, 15, 14, 15, 12, 6, 7, 8};
   ifit_record rec;
   memset(&rec, 0, sizeof rec);  /* n, residual and coverage: MotionCal sends none */
   const uint8_t fs = dev->set.mag_fs;
-  const float u = ut_per_count(fs);
-  rec.field = f[PK_B] / u;
+  const float u = ifit_dev_ut_per_count(fs);
+  float x;
+  memcpy(&x, f + 4u * PK_B, sizeof x);
+  rec.field = x / u;
   float *out = (float *)(void *)((uint8_t *)&rec + offsetof(ifit_record, a_inv));
   for (uint8_t i = 0; i < 12; i++) {
-    out[i] = f[ifit_flash_u8(&FROM[i])] / (i < 9u ? rec.field : u);
+    memcpy(&x, f + 4u * ifit_flash_u8(&FROM[i]), sizeof x);
+    out[i] = x / (i < 9u ? rec.field : u);
   }
   rec.model = IFIT_MODEL_FULL;
   rec.source = IFIT_REC_SRC_MOTIONCAL;

@@ -120,6 +120,11 @@ uint8_t ifit_dev_room(const ifit_device *dev) {
   return io->tx_free == NULL || io->tx_free(io->ctx) >= IFIT_DEV_DROP_LINE;
 }
 
+/* After libm (IFIT_AFTER_FP): rcalls to the multiply and the sensitivity. */
+IFIT_AFTER_FP IFIT_NOINLINE float ifit_dev_ut_per_count(uint8_t fs) {
+  return ifit_rec_mgauss_per_count(fs) * 0.1f;  /* 1 mgauss = 0.1 uT */
+}
+
 /* Field `code` of the value at b + off (b: the format's base). */
 static void field(const ifit_device *dev, uint8_t code, const uint8_t *b, uint8_t off,
                   uint8_t list) {
@@ -172,7 +177,7 @@ static void field(const ifit_device *dev, uint8_t code, const uint8_t *b, uint8_
       memcpy(&f, p, sizeof f);
     }
     if (code == F_UT[0]) {  /* 1 mgauss = 0.1 uT */
-      f *= ifit_rec_mgauss_per_count(b[offsetof(ifit_record, full_scale_gauss)]) * 0.1f;
+      f *= ifit_dev_ut_per_count(b[offsetof(ifit_record, full_scale_gauss)]);
     } else if (code >= F_FIX2[0]) {
       decimals = (uint8_t)(code - 0x10u);
     }
