@@ -7,7 +7,7 @@
  * bit for bit, as the portable C in ifit_moments.c (test/avr_moments runs
  * both in simavr and compares them); it exists because avr-gcc turns 64- and
  * 96-bit arithmetic into library calls that cost about 15,000 cycles a
- * sample, two and a half times this routine (about 5,900).
+ * sample, two and a half times this routine (about 6,300).
  *
  * Method: sign-magnitude. |x|,|y|,|z| (16 bit) and the six degree-2
  * magnitudes |q| (<= 2^30) are kept in a stack frame with their signs, all
@@ -15,9 +15,10 @@
  * product of two of them by the hardware 8x8 multiplier (product scanning
  * into P0..P7), then added to or subtracted from its little-endian two's
  * complement accumulator. One product routine and one accumulate serve
- * every degree (the zero high bytes of the smaller factors cost about 1,400
- * cycles a sample, and save 340 bytes of flash against a routine per
- * degree). The accumulators are walked in
+ * every degree, and the terms of each degree are one loop over rows (the
+ * zero high bytes of the smaller factors and the loops cost about 1,800
+ * cycles a sample, and save 400 bytes of flash against a routine per
+ * degree and a call per term). The accumulators are walked in
  * struct order with Z, so the layout of ifit_moments (n at 0, s1[3] int32 at
  * 4, s2[6] int64 at 16, s3[10] int64 at 64, s4[15] 96-bit at 144) is part of
  * this contract; ifit_moments.c checks the offsets at compile time.
@@ -47,27 +48,33 @@
 #define B2 r24
 #define B3 r25
 
-/* Frame (Y-relative; the first byte is Y+1). Records are sign byte (0/1)
- * then the magnitude, 4 bytes little-endian (a coordinate's top two are 0),
- * so every monomial is one 4 x 4 byte product of two records. */
+/* Frame (Y-relative; the first byte is Y+1). A record is a sign byte (0/1),
+ * the magnitude in 4 bytes little-endian (a coordinate's top two are 0), so
+ * every monomial is one 4 x 4 byte product of two records, and the offsets
+ * of the partners the record's row of terms starts at: REC_S for degrees 2
+ * and 3 (the coordinates from the record's last factor on: a coordinate's
+ * own offset), REC_T for degree 4 (the q records from the first with that
+ * factor on). Each degree's terms are then, in canonical order, the pairs
+ * (L, R) for L in its first factors and R from L's start to the last. */
+#define RS 7            /* bytes a record */
+#define REC_S 5
+#define REC_T 6
 #define FR_X 1
-#define FR_Y 6
-#define FR_Z 11
-#define FR_Q0 16        /* xx, xy, xz, yy, yz, zz */
-#define FR_Q1 21
-#define FR_Q2 26
-#define FR_Q3 31
-#define FR_Q4 36
-#define FR_Q5 41
-#define FRAME 45
+#define FR_Y (FR_X + RS)
+#define FR_Z (FR_X + 2 * RS)
+#define FR_Q0 (FR_X + 3 * RS)  /* xx, xy, xz, yy, yz, zz */
+#define FR_Q3 (FR_Q0 + 3 * RS)
+#define FR_Q5 (FR_Q0 + 5 * RS)
+#define FRAME (FR_Q5 + RS - 1)
 #define QAT r14         /* frame offset of the next q record (degree 2) */
+#define FILL r13        /* acc: the product's sign extension */
 
 
 /* s1 accumulator at Z (int32) += sign-extended int16 lo:hi; Z += 4 */
 .macro ACC_S16 lo, hi
-  mov OFFA, \hi
-  lsl OFFA
-  sbc OFFA, OFFA
+  mov r26, \hi
+  lsl r26
+  sbc r26, r26
   ld r0, Z
   add r0, \lo
   st Z+, r0
@@ -75,47 +82,40 @@
   adc r0, \hi
   st Z+, r0
   ld r0, Z
-  adc r0, OFFA
+  adc r0, r26
   st Z+, r0
   ld r0, Z
-  adc r0, OFFA
+  adc r0, r26
   st Z+, r0
 .endm
 
-/* A term: |record at OFFA| * |record at OFFB| with the signs' xor, added to
- * the accumulator at Z (Z moves past it). The B forms keep the first
- * factor of the previous term (still in A0..A3, SA). */
-.macro QTERM oi, oj      /* degree 2: int64, and the product becomes the next q record */
-  ldi OFFA, \oi
-  ldi OFFB, \oj
-  rcall qterm
+/* X = Y + \off (frame address of a record) */
+.macro FRAME_PTR off
+  movw r26, r28
+  add r26, \off
+  adc r27, ZERO
 .endm
 
-.macro MOM3 oq, ov      /* degree 3: int64 */
-  ldi OFFA, \oq
-  ldi OFFB, \ov
-  rcall term8
-.endm
-
-.macro MOM3B ov
-  ldi OFFB, \ov
-  rcall term8b
-.endm
-
-.macro MOM4 oa, ob      /* degree 4: 96 bits */
-  ldi OFFA, \oa
-  ldi OFFB, \ob
-  rcall term12
-.endm
-
-.macro MOM4SQ oa
-  ldi OFFA, \oa
-  rcall term12sq
-.endm
-
-.macro MOM4B ob
-  ldi OFFB, \ob
-  rcall term12b
+/* One degree's terms: for OFFA = first..last left records, OFFB from the
+ * record's start (byte \field) to \rlast: term_a (which loads both factors)
+ * for the first of a row, term_b (the same first factor) for the rest. */
+.macro ROWS first, last, field, rlast, term_a, term_b
+  ldi OFFA, \first
+1:
+  FRAME_PTR OFFA
+  adiw r26, \field
+  ld OFFB, X
+  rcall \term_a
+2:
+  subi OFFB, -RS
+  cpi OFFB, \rlast + 1
+  brsh 3f
+  rcall \term_b
+  rjmp 2b
+3:
+  subi OFFA, -RS
+  cpi OFFA, \last + 1
+  brlo 1b
 .endm
 
 /* one partial product a*b into the 3-byte window (w0, w1, w2) */
@@ -142,7 +142,7 @@ ifit_mom_accumulate:
   clr ZERO
 
   /* n += 1 (16 bit), then degree 1 from the signed arguments
-     (x r23:r22, y r21:r20, z r19:r18) */
+     (x r23:r22, y r21:r20, z r19:r18) with each one's degree-4 start */
   movw r30, r24
   ld r26, Z
   ldd r27, Z+1
@@ -152,52 +152,25 @@ ifit_mom_accumulate:
   adiw r30, 4
   movw r24, r22
   ldi OFFB, FR_X
+  ldi OFFA, FR_Q0       /* xx .. */
   rcall take16
   movw r24, r20
   ldi OFFB, FR_Y
+  ldi OFFA, FR_Q3       /* yy .. */
   rcall take16
   movw r24, r18
   ldi OFFB, FR_Z
+  ldi OFFA, FR_Q5       /* zz */
   rcall take16
 
-  /* degree 2: xx xy xz yy yz zz, stored for the higher degrees */
+  /* degree 2: xx xy xz yy yz zz, stored as the q records */
   ldi OFFA, FR_Q0
   mov QAT, OFFA
-  QTERM FR_X, FR_X
-  QTERM FR_X, FR_Y
-  QTERM FR_X, FR_Z
-  QTERM FR_Y, FR_Y
-  QTERM FR_Y, FR_Z
-  QTERM FR_Z, FR_Z
-
+  ROWS FR_X, FR_Z, REC_S, FR_Z, qterm, qterm_b
   /* degree 3: xxx xxy xxz xyy xyz xzz yyy yyz yzz zzz */
-  MOM3 FR_Q0, FR_X
-  MOM3B FR_Y
-  MOM3B FR_Z
-  MOM3 FR_Q1, FR_Y
-  MOM3B FR_Z
-  MOM3 FR_Q2, FR_Z
-  MOM3 FR_Q3, FR_Y
-  MOM3B FR_Z
-  MOM3 FR_Q4, FR_Z
-  MOM3 FR_Q5, FR_Z
-
-  /* degree 4, canonical order xxxx .. zzzz as products of degree-2 terms */
-  MOM4SQ FR_Q0
-  MOM4B FR_Q1
-  MOM4B FR_Q2
-  MOM4B FR_Q3
-  MOM4B FR_Q4
-  MOM4B FR_Q5
-  MOM4 FR_Q1, FR_Q3
-  MOM4B FR_Q4
-  MOM4B FR_Q5
-  MOM4 FR_Q2, FR_Q5
-  MOM4SQ FR_Q3
-  MOM4B FR_Q4
-  MOM4B FR_Q5
-  MOM4 FR_Q4, FR_Q5
-  MOM4SQ FR_Q5
+  ROWS FR_Q0, FR_Q5, REC_S, FR_Z, term8, term8_b
+  /* degree 4: xxxx .. zzzz as products of degree-2 terms */
+  ROWS FR_Q0, FR_Q5, REC_T, FR_Q5, term12, term12_b
 
   /* the shared epilogue: frees the frame, restores r2..r17, r28, r29, returns */
   clr r1
@@ -206,57 +179,60 @@ ifit_mom_accumulate:
   jmp __epilogue_restores__
   .size ifit_mom_accumulate, .-ifit_mom_accumulate
 
-/* X = Y + \off (frame address of a record) */
-.macro FRAME_PTR off
-  movw r26, r28
-  add r26, \off
-  adc r27, ZERO
-.endm
-
 /* degree 1: the coordinate in r25:r24 into the int32 accumulator at Z
- * (Z += 4), then its record (sign, |v|) at frame offset OFFB */
+ * (Z += 4), then its record at frame offset OFFB, with OFFA its REC_T */
 take16:
   ACC_S16 r24, r25
   FRAME_PTR OFFB
-  clr OFFA
+  clr r0
   tst r25
   brpl 1f
   com r25
   neg r24
   sbci r25, 0xFF
-  inc OFFA
+  inc r0
 1:
-  st X+, OFFA
+  st X+, r0
   st X+, r24
   st X+, r25
   st X+, ZERO
-  st X, ZERO
+  st X+, ZERO
+  st X+, OFFB
+  st X, OFFA
   ret
 
-/* The terms' entry points: the product, then the accumulate with the
- * accumulator's width in r26 */
+/* The terms: the product, then the accumulate with the accumulator's width
+ * in r26. A q record (qterm) gets the sign and the low 4 bytes of its
+ * product (the rest is 0), and its starts from its last factor OFFB's. */
 qterm:
   rcall mula
-  FRAME_PTR QAT          /* the q record: sign and the low 4 bytes (the rest is 0) */
+  rjmp 1f
+qterm_b:
+  rcall mulb
+1:
+  FRAME_PTR OFFB
+  adiw r26, REC_T
+  ld r0, X
+  FRAME_PTR QAT
   st X+, SG
   st X+, P0
   st X+, P1
   st X+, P2
-  st X, P3
-  ldi r26, 5
+  st X+, P3
+  st X+, OFFB
+  st X, r0
+  ldi r26, RS
   add QAT, r26
   rjmp acc8
-term12sq:
-  mov OFFB, OFFA         /* a square: the signs' xor is 0 */
 term12:
   rcall mula
   rjmp acc12
-term12b:
+term12_b:
   rcall mulb
 acc12:
   ldi r26, 12
   rjmp acc
-term8b:
+term8_b:
   rcall mulb
   rjmp acc8
 term8:
@@ -270,7 +246,6 @@ acc8:
  * carry when adding, no carry when subtracting), which is rare: most
  * samples skip them; then they get the product's sign extension (0 or
  * 0xFF in FILL) and the carry. COM sets the carry, so it is the carry in. */
-#define FILL r13
 acc:
   add r26, r30           /* X: the end of the accumulator */
   mov r27, r31
