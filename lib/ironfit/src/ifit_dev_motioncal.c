@@ -124,7 +124,9 @@ static void accept(ifit_device *dev) {
   ifit_dev_mc_echo(dev);
 }
 
-IFIT_AFTER_FP uint8_t ifit_dev_mc_byte(ifit_device *dev, uint8_t c) {
+/* Not after libm (IFIT_AFTER_FP): with the noise-bias correction built in,
+ * that window is full, and this leaves it to the stream's float calls. */
+uint8_t ifit_dev_mc_byte(ifit_device *dev, uint8_t c) {
   uint8_t n = dev->mc_len, out = IFIT_DEV_MC_TAKEN;
   if (n == 1u && c != MAGIC1) {
     n = 0;  /* a lone 117 was text after all */
