@@ -212,7 +212,7 @@ IFIT_AFTER_FP static IFIT_NOINLINE uint8_t target_reached(const ifit_engine *e) 
   return n == IFIT_MOM_MAX_N || (e->target_n != 0u && n >= e->target_n);
 }
 
-IFIT_AFTER_FP ifit_eng_status ifit_engine_add(ifit_engine *e, int16_t x, int16_t y, int16_t z,
+IFIT_AFTER_FP IFIT_NO_SHRINK_WRAP ifit_eng_status ifit_engine_add(ifit_engine *e, int16_t x, int16_t y, int16_t z,
                                               uint8_t saturated) {
   if (e == NULL) {
     return IFIT_ENG_E_BAD_ARG;

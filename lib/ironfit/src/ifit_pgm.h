@@ -70,6 +70,16 @@ const char *ifit_flash_nth(const char *list, uint8_t k);
 #define IFIT_AFTER_FP
 #endif
 
+/* No shrink-wrapping for one function on AVR: its prologue once at the
+ * entry, not copies of it on the paths that need it (fewer bytes, a few
+ * cycles more on its early returns). Per function: for the whole image it
+ * costs stack elsewhere. */
+#if defined(__AVR__)
+#define IFIT_NO_SHRINK_WRAP __attribute__((optimize("no-shrink-wrap")))
+#else
+#define IFIT_NO_SHRINK_WRAP
+#endif
+
 /* avr-gcc's -mcall-prologues replaces a function's pushes and pops by the
  * shared __prologue_saves__ / __epilogue_restores__ only when the
  * registers it saves run unbroken up to r29. IFIT_SAVES("r17") in a
