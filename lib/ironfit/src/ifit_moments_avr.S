@@ -7,7 +7,7 @@
  * bit for bit, as the portable C in ifit_moments.c (test/avr_moments runs
  * both in simavr and compares them); it exists because avr-gcc turns 64- and
  * 96-bit arithmetic into library calls that cost about 15,000 cycles a
- * sample, two and a half times this routine (about 6,300).
+ * sample, two and a half times this routine (about 6,100).
  *
  * Method: sign-magnitude. |x|,|y|,|z| (16 bit) and the six degree-2
  * magnitudes |q| (<= 2^30) are kept in a stack frame with their signs, all
@@ -16,8 +16,8 @@
  * into P0..P7), then added to or subtracted from its little-endian two's
  * complement accumulator. One product routine and one accumulate serve
  * every degree, and the terms of each degree are one loop over rows (the
- * zero high bytes of the smaller factors and the loops cost about 1,800
- * cycles a sample, and save 400 bytes of flash against a routine per
+ * zero high bytes of the smaller factors and the loops cost about 1,650
+ * cycles a sample, and save 410 bytes of flash against a routine per
  * degree and a call per term). The accumulators are walked in
  * struct order with Z, so the layout of ifit_moments (n at 0, s1[3] int32 at
  * 4, s2[6] int64 at 16, s3[10] int64 at 64, s4[15] 96-bit at 144) is part of
@@ -35,7 +35,7 @@
 #define P6 r8
 #define P7 r9
 #define ZERO r10
-#define SG r11          /* 0: add the product, else subtract it */
+#define SG r11          /* 0: add the product, 0xFF: subtract it (its sign extension) */
 #define SA r12          /* sign of the first factor, kept across calls */
 #define OFFA r16        /* frame offsets of the two factors */
 #define OFFB r17
@@ -48,9 +48,9 @@
 #define B2 r24
 #define B3 r25
 
-/* Frame (Y-relative; the first byte is Y+1). A record is a sign byte (0/1),
- * the magnitude in 4 bytes little-endian (a coordinate's top two are 0), so
- * every monomial is one 4 x 4 byte product of two records, and the offsets
+/* Frame (Y-relative; the first byte is Y+1). A record is a sign byte (0 or
+ * 0xFF), the magnitude in 4 bytes little-endian (a coordinate's top two are
+ * 0), so every monomial is one 4 x 4 byte product of two records, and the offsets
  * of the partners the record's row of terms starts at: REC_S for degrees 2
  * and 3 (the coordinates from the record's last factor on: a coordinate's
  * own offset), REC_T for degree 4 (the q records from the first with that
@@ -67,7 +67,6 @@
 #define FR_Q5 (FR_Q0 + 5 * RS)
 #define FRAME (FR_Q5 + RS - 1)
 #define QAT r14         /* frame offset of the next q record (degree 2) */
-#define FILL r13        /* acc: the product's sign extension */
 
 
 /* s1 accumulator at Z (int32) += sign-extended int16 lo:hi; Z += 4 */
@@ -190,7 +189,7 @@ take16:
   com r25
   neg r24
   sbci r25, 0xFF
-  inc r0
+  dec r0
 1:
   st X+, r0
   st X+, r24
@@ -210,8 +209,7 @@ qterm:
 qterm_b:
   rcall mulb
 1:
-  FRAME_PTR OFFB
-  adiw r26, REC_T
+  adiw r26, REC_T - 4    /* mulb left X at the last factor's byte 4 */
   ld r0, X
   FRAME_PTR QAT
   st X+, SG
@@ -244,14 +242,12 @@ acc8:
  * then get acc - P, and a carry out means no borrow. So both signs share one
  * add chain, and the high bytes are touched only when the carry says so (a
  * carry when adding, no carry when subtracting), which is rare: most
- * samples skip them; then they get the product's sign extension (0 or
- * 0xFF in FILL) and the carry. COM sets the carry, so it is the carry in. */
+ * samples skip them; then they get the product's sign extension (SG) and
+ * the carry. COM sets the carry, so it is the carry in. */
 acc:
   add r26, r30           /* X: the end of the accumulator */
   mov r27, r31
   adc r27, ZERO
-  mov FILL, SG
-  neg FILL
   clc
   tst SG
   breq 1f
@@ -279,7 +275,7 @@ acc:
   ret
 5:
   ld r0, Z
-  adc r0, FILL
+  adc r0, SG
   st Z+, r0
   rjmp 3b
 
@@ -304,10 +300,8 @@ mulb:
   movw P0, r0
   clr P2
   clr P3
-  clr P4
-  clr P5
-  clr P6
-  clr P7
+  movw P4, P2
+  movw P6, P2
   PART A0, B1, P1, P2, P3
   PART A1, B0, P1, P2, P3
   PART A0, B2, P2, P3, P4

@@ -20,7 +20,7 @@ extern "C" {
 void ifit_mom_accumulate(ifit_moments *m, int16_t x, int16_t y, int16_t z);
 
 /* On AVR the assembly version in ifit_moments_avr.S is the one linked: about
- * 6,300 cycles a sample against 15,000 for the C. IFIT_MOM_PORTABLE keeps the
+ * 6,100 cycles a sample against 15,000 for the C. IFIT_MOM_PORTABLE keeps the
  * C version (test/avr_moments builds both and compares them bit for bit). */
 #if defined(__AVR__) && !defined(IFIT_MOM_PORTABLE)
 #define IFIT_MOM_ACCUMULATE_EXTERNAL 1
