@@ -119,9 +119,8 @@ static void raw_line(const ifit_device *dev, const int16_t mag[3], const int16_t
 }
 
 /* Out of line: its registers stay off the stack of the solves that follow. */
-IFIT_AFTER_FP IFIT_NOINLINE void ifit_dev_stream_sample(ifit_device *dev, const int16_t mag[3],
-                                                        const int16_t accel[3], uint8_t flags,
-                                                        uint32_t t_ms) {
+IFIT_AFTER_FP IFIT_NOINLINE IFIT_NO_SHRINK_WRAP void ifit_dev_stream_sample(
+    ifit_device *dev, const int16_t mag[3], const int16_t accel[3], uint8_t flags, uint32_t t_ms) {
   if (dev->stream_kind == IFIT_DEV_STREAM_NONE) {
     return;
   }

@@ -391,7 +391,7 @@ static IFIT_NOINLINE ifit_rec_status update(const ifit_rec_store *st, const ifit
   return xfer(st, other, &w, X_WRITE);
 }
 
-ifit_rec_status ifit_rec_load(const ifit_rec_store *st, ifit_record *out) {
+IFIT_NO_SHRINK_WRAP ifit_rec_status ifit_rec_load(const ifit_rec_store *st, ifit_record *out) {
   if (!out) return IFIT_REC_E_BAD_ARG;
   out->reserved = 0;  /* no slot byte fills it */
   return zero_unless_ok(update(st, NULL, out), out);

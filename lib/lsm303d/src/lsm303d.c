@@ -20,6 +20,14 @@
 #define NOINLINE
 #endif
 
+/* Its prologue once at the entry on AVR, not copied onto the paths that
+ * need it (shrink-wrapping): fewer bytes for a few cycles on early returns. */
+#if defined(__AVR__)
+#define NO_SHRINK_WRAP __attribute__((optimize("no-shrink-wrap")))
+#else
+#define NO_SHRINK_WRAP
+#endif
+
 /* ---- settings tables (index = setting code) ----------------------------- */
 static const uint16_t mag_fs_gauss_tab[LSM303D_MAG_FS_COUNT] LSM303D_FLASH = {2, 4, 8, 12};
 static const uint16_t mag_ugauss_tab[LSM303D_MAG_FS_COUNT] LSM303D_FLASH = {80, 160, 320, 479};
@@ -300,7 +308,8 @@ static lsm303d_status read_burst(const lsm303d_dev *dev, uint8_t is_mag,
  * A released SDA reads as 0xFF, which is also a genuine status (every
  * data-ready and overrun bit set). A genuine one reads the same again, since
  * only reading the outputs clears it; so 0xFF is read twice before use. */
-static lsm303d_status read_vec(lsm303d_dev *dev, uint8_t is_mag, lsm303d_sample *out) {
+static NO_SHRINK_WRAP lsm303d_status read_vec(lsm303d_dev *dev, uint8_t is_mag,
+                                               lsm303d_sample *out) {
   const uint8_t status_reg = is_mag ? LSM303D_REG_STATUS_M : LSM303D_REG_STATUS_A;
   uint8_t status, raw[LSM303D_MAG_BURST], src = 0, sat, bit, tries = 2;
   const uint8_t *p = raw;
