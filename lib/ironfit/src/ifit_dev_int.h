@@ -60,6 +60,7 @@ void ifit_dev_set_identity(ifit_device *dev);
 #define F_BOARD "\x18"  /* io->board (the offset byte is ignored) */
 #define F_REP3  "\x0E"  /* the next field three times at consecutive offsets, each
                            after a space (no offset byte of its own) */
+#define F_LIST8 "\x19"  /* as F_REP3, 8 times, each after a comma (MotionCal's lists) */
 #define F_FIX2  "\x12"  /* float, fixed point, 2..5 decimals (0x10 + decimals) */
 #define F_FIX3  "\x13"
 #define F_FIX4  "\x14"

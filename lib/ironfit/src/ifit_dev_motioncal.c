@@ -60,9 +60,7 @@ void ifit_dev_mc_line(const ifit_device *dev, const int16_t mag[3], const int16_
     const int16_t count = acc ? accel[i] : i >= 6u ? mag[i - 6u] : 0;  /* no gyroscope */
     v[i] = scaled(count, acc ? anum : mnum, acc ? 4u : 1000u);
   }
-  ifit_dev_print(dev, IFIT_P("Raw:" F_I16 "\x00," F_I16 "\x02," F_I16 "\x04," F_I16 "\x06," F_I16
-                             "\x08," F_I16 "\x0A," F_I16 "\x0C," F_I16 "\x0E," F_I16 "\x10" CRLF),
-                 v);
+  ifit_dev_print(dev, IFIT_P("Raw:" F_I16 AT0 F_LIST8 F_I16 "\x02" CRLF), v);
 }
 
 void ifit_dev_mc_echo(const ifit_device *dev) {
@@ -76,11 +74,9 @@ void ifit_dev_mc_echo(const ifit_device *dev) {
   }
   /* Cal1: six zeros (no accelerometer and gyroscope offsets: any text with
    * a point reads as 0 to MotionCal), V, B */
-  ifit_dev_print(dev, IFIT_P("Cal1:0.0,0.0,0.0,0.0,0.0,0.0," F_FIX4 "\x00,"
-                             F_FIX4 "\x04," F_FIX4 "\x08," F_FIX4 "\x0C" CRLF), v);
-  ifit_dev_print(dev, IFIT_P("Cal2:" F_FIX4 "\x10," F_FIX4 "\x14," F_FIX4 "\x18," F_FIX4 "\x1C,"
-                             F_FIX4 "\x20," F_FIX4 "\x24," F_FIX4 "\x28," F_FIX4 "\x2C," F_FIX4 "\x30" CRLF),
-                 v);
+  ifit_dev_print(dev, IFIT_P("Cal1:0.0,0.0,0.0,0.0,0.0,0.0," F_FIX4 "\x00," F_FIX4 "\x04,"
+                             F_FIX4 "\x08," F_FIX4 "\x0C" CRLF), v);
+  ifit_dev_print(dev, IFIT_P("Cal2:" F_FIX4 "\x10" F_LIST8 F_FIX4 "\x14" CRLF), v);
 }
 typedef char ifit_dev_check_mc_field[offsetof(ifit_record, field) ==
                                              offsetof(ifit_record, b) + 3u * sizeof(float) ? 1 : -1];

@@ -211,8 +211,8 @@ void ifit_dev_print(const ifit_device *dev, const char *fmt, const void *base) {
       }
       continue;
     }
-    if (code == F_REP3[0]) {
-      reps = 3;
+    if (code == F_REP3[0] || code == F_LIST8[0]) {
+      reps = code == F_LIST8[0] ? 8u : 3u;
       continue;
     }
     if (code == F_FI[0]) {
@@ -227,7 +227,7 @@ void ifit_dev_print(const ifit_device *dev, const char *fmt, const void *base) {
     const uint8_t list = code == F_NAME[0] ? ifit_flash_u8(fmt++) : 0u;
     for (uint8_t i = 0; i < reps && !skip; i++) {
       if (reps > 1u) {
-        ifit_dev_ch(dev, ' ');
+        ifit_dev_ch(dev, reps == 8u ? ',' : ' ');  /* F_LIST8's, F_REP3's */
       }
       if (code == F_SUB[0]) {
         ifit_dev_print(dev, ifit_flash_str(&SUBS[off]), base);
