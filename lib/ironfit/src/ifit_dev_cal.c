@@ -192,7 +192,8 @@ static IFIT_NOINLINE void finish(ifit_device *dev, const ifit_result *res, uint8
 /* Ends the collection and reports it; IFIT_ERR_NOT_COLLECTING if none runs.
  * The result is in this frame only while the fit runs and is reported; the
  * fit's scratch is `work` (ifit_engine_stop). */
-static IFIT_NOINLINE IFIT_NO_SHRINK_WRAP uint8_t solve(ifit_device *dev, uint8_t event, void *work) {
+static IFIT_NOINLINE IFIT_NO_SHRINK_WRAP uint8_t solve(ifit_device *dev, uint8_t event,
+                                                        void *work) {
   ifit_result res;
   if (ifit_engine_stop(&dev->eng, &res, work) != IFIT_ENG_OK) {
     return IFIT_ERR_NOT_COLLECTING;

@@ -103,15 +103,10 @@ uint8_t ifit_dev_lookup(const char *word, uint8_t first, uint8_t count) {
 
 void ifit_dev_ch(const ifit_device *dev, char c) { dev->io->write(dev->io->ctx, &c, 1); }
 
-static void put_flash(const ifit_device *dev, const char *s) {
-  for (char c; (c = (char)ifit_flash_u8(s)) != '\0'; s++) {
+/* A NUL-terminated string from flash (in_flash 1) or RAM: one loop for both. */
+static void put(const ifit_device *dev, const char *s, uint8_t in_flash) {
+  for (char c; (c = in_flash ? (char)ifit_flash_u8(s) : *s) != '\0'; s++) {
     ifit_dev_ch(dev, c);
-  }
-}
-
-static void put_ram(const ifit_device *dev, const char *s) {
-  while (*s != '\0') {
-    ifit_dev_ch(dev, *s++);
   }
 }
 
@@ -140,15 +135,15 @@ static void field(const ifit_device *dev, uint8_t code, const uint8_t *b, uint8_
       ifit_dev_ch(dev, ' ');
     }
 #endif
-    put_flash(dev, s);
+    put(dev, s, 1);
     return;
   }
   if (code == F_BOARD[0]) {
-    put_flash(dev, dev->io->board);
+    put(dev, dev->io->board, 1);
     return;
   }
   if (code == F_STR[0]) {
-    put_ram(dev, (const char *)p);
+    put(dev, (const char *)p, 0);
     return;
   }
   if (code == F_HEX[0]) {  /* 0x and two lower-case digits, into t */
@@ -158,7 +153,8 @@ static void field(const ifit_device *dev, uint8_t code, const uint8_t *b, uint8_
       t[2 + i] = (char)(n + (n < 10u ? '0' : 'a' - 10));
     }
   } else if (code == F_ODR[0] && (*p == 3u || *p == 6u || *p == 12u)) {
-    put_flash(dev, ifit_shell_nth(NAMES, NAMES_COUNT, (uint8_t)(NAMES_ODR + (*p > 3u) + (*p > 6u))));
+    put(dev, ifit_shell_nth(NAMES, NAMES_COUNT, (uint8_t)(NAMES_ODR + (*p > 3u) + (*p > 6u))),
+        1);
     return;
   } else if (code <= F_U32[0] || code == F_ODR[0]) {  /* integers, little-endian in memory */
     uint32_t u = 0;
@@ -189,7 +185,7 @@ static void field(const ifit_device *dev, uint8_t code, const uint8_t *b, uint8_
       (void)ifit_text_fixed(t, f, decimals);
     }
   }
-  put_ram(dev, t);
+  put(dev, t, 0);
 }
 
 /* Sub-formats (F_SUB), by index. */
