@@ -55,14 +55,15 @@ void io_write(void *, const char *text, uint8_t len) {
 
 uint16_t io_tx_free(void *) { return uart_tx_free(); }
 
-// Protocol settings (gauss, Hz, g) to the driver's register codes (the
+// Protocol settings (gauss, Hz, g) to the driver's register codes: their
+// positions in the protocol's lists (ifit_device_setting_index; the
 // accelerometer runs at the magnetometer's rate, ifit_device.h), then probe
 // and configure.
 lsm303d_status configure(const ifit_dev_settings *s) {
   lsm303d_settings ls;
-  ls.mag_fs = lsm303d_mag_fs_code(s->mag_fs);
-  ls.mag_odr = lsm303d_mag_odr_code(s->mag_odr);
-  ls.acc_fs = lsm303d_acc_fs_code(s->accel_fs);
+  ls.mag_fs = ifit_device_setting_index(IFIT_DEV_KEY_MAG_FS, s->mag_fs);
+  ls.mag_odr = ifit_device_setting_index(IFIT_DEV_KEY_MAG_ODR, s->mag_odr);
+  ls.acc_fs = ifit_device_setting_index(IFIT_DEV_KEY_ACCEL_FS, s->accel_fs);
   ls.acc_odr = LSM303D_ACC_ODR_OF_MAG(ls.mag_odr);
   ls.check_mroi = IFIT_MAG_CHECK_MROI;
   lsm303d_status st = lsm303d_probe(&sensor, &bus, IFIT_LSM_ADDR);

@@ -579,6 +579,22 @@ TEST(DeviceConfig, ListsSetsAndAppliesTheSensorKeys) {
   EXPECT_EQ(find_line(b.cmd("info"), "* mag "), "* mag fs=8 odr=3.125 sens=0.320");
 }
 
+// The firmware's io->apply takes the driver's codes from these positions
+// (src/main.cpp): they must be what the driver's own tables give.
+TEST(DeviceConfig, SettingIndexIsTheDriversCode) {
+  for (uint16_t v = 0; v <= 255; v++) {
+    const uint8_t value = static_cast<uint8_t>(v);
+    const uint8_t fs = ifit_device_setting_index(IFIT_DEV_KEY_MAG_FS, value);
+    const uint8_t odr = ifit_device_setting_index(IFIT_DEV_KEY_MAG_ODR, value);
+    const uint8_t acc = ifit_device_setting_index(IFIT_DEV_KEY_ACCEL_FS, value);
+    const uint8_t want_fs = lsm303d_mag_fs_code(value), want_odr = lsm303d_mag_odr_code(value),
+                  want_acc = lsm303d_acc_fs_code(value);
+    EXPECT_EQ(fs, want_fs == LSM303D_CODE_NONE ? IFIT_DEV_SETTING_NONE : want_fs) << v;
+    EXPECT_EQ(odr, want_odr == LSM303D_CODE_NONE ? IFIT_DEV_SETTING_NONE : want_odr) << v;
+    EXPECT_EQ(acc, want_acc == LSM303D_CODE_NONE ? IFIT_DEV_SETTING_NONE : want_acc) << v;
+  }
+}
+
 TEST(DeviceConfig, RefusesBadKeysAndValues) {
   Board b;
   b.take();

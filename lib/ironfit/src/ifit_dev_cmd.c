@@ -23,14 +23,22 @@ static const uint8_t KEY_VALUES[][KEY_LIST] IFIT_FLASH = {
 #define KEY_ACCEL_FS 2  /* keys up to this one configure the sensor */
 #define KEY_COUNT 5
 
-/* Is `value` one of `key`'s values? (the first entry equal to it; a 0
- * counts only where it comes first) */
-static uint8_t listed(uint8_t key, uint8_t value) {
+typedef char ifit_dev_check_keys[IFIT_DEV_KEY_MAG_FS == 0 && IFIT_DEV_KEY_MAG_ODR == 1 &&
+                                         IFIT_DEV_KEY_ACCEL_FS == KEY_ACCEL_FS &&
+                                         IFIT_DEV_SETTING_NONE == KEY_LIST ? 1 : -1];
+
+/* The first entry equal to `value`; a 0 counts only where it comes first. */
+uint8_t ifit_device_setting_index(uint8_t key, uint8_t value) {
   uint8_t i = 0;
   while (i < KEY_LIST && ifit_flash_u8(&KEY_VALUES[key][i]) != value) {
     i++;
   }
-  return i < KEY_LIST && (value != 0u || i == 0u);
+  return value != 0u || i == 0u ? i : KEY_LIST;
+}
+
+/* Is `value` one of `key`'s values? */
+static uint8_t listed(uint8_t key, uint8_t value) {
+  return ifit_device_setting_index(key, value) < KEY_LIST;
 }
 
 /* Name kinds A_MODEL .. A_KEY: the first of the device's names, how many,

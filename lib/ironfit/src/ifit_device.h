@@ -155,6 +155,16 @@ void ifit_device_set_sensor(ifit_device *dev, const ifit_dev_sensor *s);
 /* The settings in effect (for the sketch's re-configure after a loss). */
 const ifit_dev_settings *ifit_device_settings(const ifit_device *dev);
 
+/* The position of `value` among the allowed values of setting `key`
+ * (docs/PROTOCOL.md, "Settings"), IFIT_DEV_SETTING_NONE if it is none. The
+ * sensor keys' lists ascend as the LSM303D's codes do, so the position is
+ * the driver's code (the sketch's io->apply needs no table of its own). */
+#define IFIT_DEV_KEY_MAG_FS   0
+#define IFIT_DEV_KEY_MAG_ODR  1
+#define IFIT_DEV_KEY_ACCEL_FS 2
+#define IFIT_DEV_SETTING_NONE 6
+uint8_t ifit_device_setting_index(uint8_t key, uint8_t value);
+
 #ifdef __cplusplus
 }
 #endif
