@@ -17,7 +17,7 @@
  * complement accumulator. One product routine and one accumulate serve
  * every degree, and the terms of each degree are one loop over rows (the
  * zero high bytes of the smaller factors and the loops cost about 1,650
- * cycles a sample, and save 410 bytes of flash against a routine per
+ * cycles a sample, and save 450 bytes of flash against a routine per
  * degree and a call per term). The accumulators are walked in
  * struct order with Z, so the layout of ifit_moments (n at 0, s1[3] int32 at
  * 4, s2[6] int64 at 16, s3[10] int64 at 64, s4[15] 96-bit at 144) is part of
@@ -67,6 +67,7 @@
 #define FR_Q5 (FR_Q0 + 5 * RS)
 #define FRAME (FR_Q5 + RS - 1)
 #define QAT r14         /* frame offset of the next q record (degree 2) */
+#define FIELD r15       /* loada: REC_S + FIELD holds the row start (0, or 1 for REC_T) */
 
 
 /* s1 accumulator at Z (int32) += sign-extended int16 lo:hi; Z += 4 */
@@ -95,23 +96,18 @@
   adc r27, ZERO
 .endm
 
-/* One degree's terms: for OFFA = first..last left records, OFFB from the
- * record's start (byte \field) to \rlast: term_a (which loads both factors)
- * for the first of a row, term_b (the same first factor) for the rest. */
-.macro ROWS first, last, field, rlast, term_a, term_b
+/* One degree's terms: for OFFA = first..last left records (loada: the
+ * first factor, and OFFB its row's start, byte REC_S + FIELD), OFFB from
+ * there to \rlast: term (the product with the second factor, accumulated). */
+.macro ROWS first, last, rlast, term
   ldi OFFA, \first
 1:
-  FRAME_PTR OFFA
-  adiw r26, \field
-  ld OFFB, X
-  rcall \term_a
+  rcall loada
 2:
+  rcall \term
   subi OFFB, -RS
   cpi OFFB, \rlast + 1
-  brsh 3f
-  rcall \term_b
-  rjmp 2b
-3:
+  brlo 2b
   subi OFFA, -RS
   cpi OFFA, \last + 1
   brlo 1b
@@ -165,11 +161,13 @@ ifit_mom_accumulate:
   /* degree 2: xx xy xz yy yz zz, stored as the q records */
   ldi OFFA, FR_Q0
   mov QAT, OFFA
-  ROWS FR_X, FR_Z, REC_S, FR_Z, qterm, qterm_b
+  clr FIELD              /* REC_S */
+  ROWS FR_X, FR_Z, FR_Z, qterm
   /* degree 3: xxx xxy xxz xyy xyz xzz yyy yyz yzz zzz */
-  ROWS FR_Q0, FR_Q5, REC_S, FR_Z, term8, term8_b
+  ROWS FR_Q0, FR_Q5, FR_Z, term8
   /* degree 4: xxxx .. zzzz as products of degree-2 terms */
-  ROWS FR_Q0, FR_Q5, REC_T, FR_Q5, term12, term12_b
+  inc FIELD              /* REC_T */
+  ROWS FR_Q0, FR_Q5, FR_Q5, term12
 
   /* the shared epilogue: frees the frame, restores r2..r17, r28, r29, returns */
   clr r1
@@ -179,7 +177,7 @@ ifit_mom_accumulate:
   .size ifit_mom_accumulate, .-ifit_mom_accumulate
 
 /* degree 1: the coordinate in r25:r24 into the int32 accumulator at Z
- * (Z += 4), then its record at frame offset OFFB, with OFFA its REC_T */
+ * (Z += 4), then its record at frame offset OFFB: REC_S itself, REC_T OFFA */
 take16:
   ACC_S16 r24, r25
   FRAME_PTR OFFB
@@ -202,13 +200,10 @@ take16:
 
 /* The terms: the product, then the accumulate with the accumulator's width
  * in r26. A q record (qterm) gets the sign and the low 4 bytes of its
- * product (the rest is 0), and its starts from its last factor OFFB's. */
+ * product (the rest is 0), and as its row starts OFFB (its last factor)
+ * and that factor's REC_T. */
 qterm:
-  rcall mula
-  rjmp 1f
-qterm_b:
   rcall mulb
-1:
   adiw r26, REC_T - 4    /* mulb left X at the last factor's byte 4 */
   ld r0, X
   FRAME_PTR QAT
@@ -223,18 +218,11 @@ qterm_b:
   add QAT, r26
   rjmp acc8
 term12:
-  rcall mula
-  rjmp acc12
-term12_b:
   rcall mulb
-acc12:
   ldi r26, 12
   rjmp acc
-term8_b:
-  rcall mulb
-  rjmp acc8
 term8:
-  rcall mula
+  rcall mulb
 acc8:
   ldi r26, 8
 /* Z[0..r26) += P0..P7 (SG == 0) or -= (SG != 0), Z += r26 (8 or 12).
@@ -279,15 +267,20 @@ acc:
   st Z+, r0
   rjmp 3b
 
-/* |record at OFFA| * |record at OFFB| (4 x 4 bytes) into P0..P7, the signs'
- * xor into SG; mulb keeps A0..A3 and SA from the last call */
-mula:
+/* loada: the record at OFFA as the first factor (SA, A0..A3), and OFFB its
+ * row's start. mulb: |first factor| * |record at OFFB| (4 x 4 bytes) into
+ * P0..P7, the signs' xor into SG. */
+loada:
   FRAME_PTR OFFA
   ld SA, X+
   ld A0, X+
   ld A1, X+
   ld A2, X+
-  ld A3, X
+  ld A3, X+
+  add r26, FIELD         /* X was at REC_S */
+  adc r27, ZERO
+  ld OFFB, X
+  ret
 mulb:
   FRAME_PTR OFFB
   ld SG, X+
