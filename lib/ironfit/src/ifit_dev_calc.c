@@ -26,7 +26,9 @@ static const binary BINARY[] IFIT_FLASH = {f_add, f_sub, f_mul, f_atan2};
 #define flash_binary(i) (BINARY[i])
 #endif
 
-IFIT_NEAR_FP uint8_t ifit_dev_calc(const uint8_t *p, float *r) {
+/* After libm (IFIT_AFTER_FP): with the noise-bias correction filling the
+ * window before it (IFIT_NEAR_FP), its float calls are shorter from there. */
+IFIT_AFTER_FP uint8_t ifit_dev_calc(const uint8_t *p, float *r) {
   float stack[STACK], *sp = stack;  /* sp: just above the top */
   for (uint8_t op; (op = ifit_flash_u8(p++)) != C_END;) {
     const uint8_t n = op & 0x1Fu;
