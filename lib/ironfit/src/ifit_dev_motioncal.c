@@ -155,17 +155,24 @@ uint8_t ifit_dev_mc_byte(ifit_device *dev, uint8_t c) {
  * at boot (1..100), anything else (0xFF erased): none. */
 #define BOOT_ADDR(st) ((uint16_t)((st)->base + IFIT_REC_SLOTS * IFIT_REC_SIZE))
 
-void ifit_dev_mc_remember(const ifit_device *dev) {
+/* The boot byte as it was, after storing `want` there (write 1) unless it
+ * holds it already: one copy of the store's calls for boot and remember. */
+static IFIT_NOINLINE uint8_t boot_byte(const ifit_device *dev, uint8_t write, uint8_t want) {
   const ifit_rec_store *st = dev->io->store;
-  const uint8_t want = dev->stream_kind == IFIT_DEV_STREAM_MOTIONCAL ? dev->stream_rate : 0xFFu;
-  if (st->read(st->ctx, BOOT_ADDR(st)) != want) {
+  const uint8_t got = st->read(st->ctx, BOOT_ADDR(st));
+  if (write && got != want) {
     st->write(st->ctx, BOOT_ADDR(st), want);
   }
+  return got;
+}
+
+void ifit_dev_mc_remember(const ifit_device *dev) {
+  (void)boot_byte(dev, 1,
+                  dev->stream_kind == IFIT_DEV_STREAM_MOTIONCAL ? dev->stream_rate : 0xFFu);
 }
 
 void ifit_dev_mc_boot(ifit_device *dev) {
-  const ifit_rec_store *st = dev->io->store;
-  const uint8_t rate = st->read(st->ctx, BOOT_ADDR(st));
+  const uint8_t rate = boot_byte(dev, 0, 0);
   if (rate >= 1u && rate <= 100u) {
     dev->stream_kind = IFIT_DEV_STREAM_MOTIONCAL;
     dev->stream_rate = rate < dev->set.mag_odr ? rate : dev->set.mag_odr;
