@@ -42,7 +42,6 @@ uint8_t fail_streak;      // failed polls in a row, up to IFIT_SENSOR_FAIL_STREA
 // their 65.5 s wrap.
 uint16_t trouble_since_ms;  // the last configure (retries are timed from it)
 uint16_t last_mag_ms;       // when the last magnetometer sample came
-ifit_dev_sensor health;     // handed to the device on a poll's outcome
 
 ifit_device dev;
 
@@ -92,6 +91,7 @@ const ifit_dev_io io = {nullptr, io_write, io_tx_free, io_apply, lsm303d_status_
 
 // The device keeps the sensor's state and prints a change of its status.
 __attribute__((noinline)) void set_health(lsm303d_status st) {
+  ifit_dev_sensor health;  // a poll's outcome: the device copies it (no static RAM for it)
   note_sensor(&health, st);
   ifit_device_set_sensor(&dev, &health);
 }
