@@ -75,6 +75,7 @@ class Result(ctypes.Structure):
         ("field", ctypes.c_float),
         ("residual_rms", ctypes.c_float),
         ("coverage", ctypes.c_float),
+        ("error_deg", ctypes.c_float),
         ("model_residual", ctypes.c_float * 3),
     ]
 

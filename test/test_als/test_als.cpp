@@ -85,3 +85,22 @@ TEST(AlsFit, RecoversTheTruthAtThreePercentNoise) {
     EXPECT_NEAR(r.residual_rms, 0.03, 0.006);
   }
 }
+
+// With IFIT_ALS, auto predicts the error only of the models that may win
+// (full, and a simpler winner solved again): the figure of that model
+// alone; the running estimate predicts none.
+TEST(AlsFit, AutoPredictsTheErrorOfItsModelAndTheEstimateNone) {
+  synth::Rng rng(64);
+  const double round[3] = {1, 1, 1}, b[3] = {400, -700, 1200};
+  for (const synth::Truth &t : {shape(rng, 3000), synth::make_truth(3000, round, synth::identity(), b)}) {
+    const ifit_moments m = moments_of(synth::samples(t, 1500, 0.01, rng));
+    ifit_result a, alone, est;
+    ASSERT_EQ(ifit_fit(&m, IFIT_MODEL_AUTO, &a), IFIT_OK);
+    ASSERT_EQ(ifit_fit(&m, static_cast<ifit_model>(a.model), &alone), IFIT_OK);
+    EXPECT_GT(a.error_deg, 0.0f);
+    // (auto's moments went through more corrections in place: float rounding)
+    EXPECT_NEAR(a.error_deg, alone.error_deg, 1e-3 * alone.error_deg) << int(a.model);
+    ASSERT_EQ(ifit_fit_estimate(&m, IFIT_MODEL_SPHERE, &est), IFIT_OK);
+    EXPECT_EQ(est.error_deg, 0.0f);
+  }
+}

@@ -320,6 +320,56 @@ TEST(DeviceCalibration, TooLittleCoverageIsRefusedWithTheWayToTurn) {
   EXPECT_EQ(fields(find_line(good, "* result ")).count("hint"), 0u);
 }
 
+TEST(DeviceCalibration, AFitPredictedThreeDegreesOffIsRefused) {
+  // The whole sphere seen, but with 20% noise on 300 samples: the fit's
+  // predicted error (perr=, degrees) is above IFIT_DEV_ERR_MAX_DEG, so it is
+  // printed and refused (`uncertain`), and the calibration in use is kept;
+  // the same board with 600 samples at 0.5% noise predicts a small error
+  // and is used.
+  Board b;
+  b.take();
+  ASSERT_EQ(last(b.cmd("config progress 0")), "ok progress=0");
+  const auto truth = make_truth(2400.0, 1.2, kCentre);
+  ASSERT_EQ(last(b.cmd("cal start full")).rfind("ok", 0), 0u);
+  sense_all(b, make_samples(truth, 600, 12.0, 31), 40000);
+  const auto good = b.cmd("cal stop");
+  ASSERT_EQ(last(good).rfind("ok model=full saved=no", 0), 0u) << last(good);
+  const auto kept = fields(b.cmd("cal get")[0]);
+  EXPECT_LT(std::stod(fields(find_line(good, "* result ")).at("perr")), 0.5);
+  ASSERT_EQ(last(b.cmd("cal start full")).rfind("ok", 0), 0u);
+  sense_all(b, make_samples(truth, 300, 500.0, 32), 40000);
+  const auto stop = b.cmd("cal stop");
+  EXPECT_EQ(last(stop), "err invalid_cal uncertain predicted error too large");
+  const auto result = fields(find_line(stop, "* result "));
+  EXPECT_EQ(result.at("status"), "ok");
+  EXPECT_GE(std::stod(result.at("perr")), IFIT_DEV_ERR_MAX_DEG);
+  EXPECT_GE(std::stod(result.at("cov")), IFIT_DEV_COV_MIN);
+  EXPECT_EQ(result.count("hint"), 0u);
+  EXPECT_EQ(fields(b.cmd("cal get")[0]), kept);
+  // ended by its target: the event line says the same
+  ASSERT_EQ(last(b.cmd("cal start full 300")).rfind("ok", 0), 0u);
+  const auto event = sense_all(b, make_samples(truth, 300, 500.0, 32), 40000);
+  ASSERT_EQ(event.size(), 1u);
+  EXPECT_EQ(event[0].rfind("! cal failed status=invalid_cal reason=uncertain model=full n=300 ", 0), 0u)
+      << event[0];
+  EXPECT_EQ(fields(b.cmd("cal get")[0]), kept);
+}
+
+TEST(DeviceLimits, TheBitLimitsAreTheDocumentedNumbers) {
+  // ifit_dev_cal.c compares the top 16 bits of the floats (>= 0)
+  const struct {
+    float value;
+    unsigned high;
+  } limits[] = {{IFIT_DEV_COV_MIN, IFIT_DEV_COV_MIN_HIGH},
+                {IFIT_DEV_ERR_PARTIAL_DEG, IFIT_DEV_ERR_PARTIAL_HIGH},
+                {IFIT_DEV_ERR_MAX_DEG, IFIT_DEV_ERR_MAX_HIGH}};
+  for (const auto &l : limits) {
+    uint32_t bits;
+    std::memcpy(&bits, &l.value, sizeof bits);
+    EXPECT_EQ(bits, static_cast<uint32_t>(l.high) << 16) << l.value;
+  }
+}
+
 TEST(DeviceCalibration, ASlowSweepIsAccepted) {
   // make stack-report's calibration: fwstack's spiral of 400 directions in
   // order from +z to -z (a board turned in one slow pass) on its soft and

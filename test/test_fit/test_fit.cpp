@@ -915,3 +915,132 @@ TEST(FitWork, NoScratchIsABadArgument) {
   expect_clean(r);
   EXPECT_EQ(ifit_fit_work(&m, IFIT_MODEL_FULL, nullptr, nullptr), IFIT_E_BAD_ARG);
 }
+
+// ---- predicted error ------------------------------------------------------------
+
+namespace {
+
+// The worst angle, degrees, between a true field direction u and its
+// calibration A_inv (A u + b_true - b), over 2,000 directions.
+double worst_direction_deg(const ifit_result &r, const Truth &t, Rng &rng) {
+  double worst = 0;
+  for (int k = 0; k < 2000; k++) {
+    double u[3], m[3], h[3];
+    synth::direction(rng, Pattern::kSphere, u);
+    for (int i = 0; i < 3; i++) {
+      m[i] = t.b[i] - r.b[i];
+      for (int j = 0; j < 3; j++) m[i] += t.a.m[i][j] * u[j];
+    }
+    double dot = 0, hh = 0;
+    for (int i = 0; i < 3; i++) {
+      h[i] = 0;
+      for (int j = 0; j < 3; j++) h[i] += r.a_inv[i * 3 + j] * m[j];
+      dot += h[i] * u[i];
+      hh += h[i] * h[i];
+    }
+    worst = std::fmax(worst, std::acos(std::fmin(1.0, dot / std::sqrt(hh))) * 180 / M_PI);
+  }
+  return worst;
+}
+
+// n samples with directions within `tilt` of the horizontal (|z| <= sin tilt),
+// as synth::samples makes them.
+std::vector<Sample> band_samples(const Truth &t, int n, double noise, double tilt_deg, Rng &rng) {
+  std::vector<Sample> v;
+  while (static_cast<int>(v.size()) < n) {
+    double h[3], m[3];
+    synth::direction(rng, Pattern::kSphere, h);
+    if (std::fabs(h[2]) > std::sin(tilt_deg * M_PI / 180)) continue;
+    for (int i = 0; i < 3; i++) {
+      m[i] = t.b[i] + noise * t.field * rng.gauss();
+      for (int j = 0; j < 3; j++) m[i] += t.a.m[i][j] * h[j];
+    }
+    v.push_back({static_cast<int16_t>(std::lrint(m[0])), static_cast<int16_t>(std::lrint(m[1])),
+                 static_cast<int16_t>(std::lrint(m[2]))});
+  }
+  return v;
+}
+
+double median(std::vector<double> x) {
+  std::sort(x.begin(), x.end());
+  return x[x.size() / 2];
+}
+
+}  // namespace
+
+TEST(FitPredictedError, IsAboutTheErrorOfTheFit) {
+  // Over 15 noisy data sets each, the median worst-direction error against
+  // the median prediction: close on the whole sphere; on a band of +-30
+  // degrees about the equator (low noise, where the plain fit's bias is
+  // small) within the wider factor partial coverage allows (docs/MODELS.md,
+  // "Predicted error": here the prediction runs high), and per unit of
+  // noise far above the sphere's.
+  Rng rng(910);
+  const double s[3] = {1.3, 1, 0.8}, b[3] = {2000, -1500, 500};
+  const Truth t = synth::make_truth(3000, s, synth::random_rotation(rng), b);
+  struct Case {
+    const char *what;
+    bool band;
+    double noise, lo, hi;
+  } cases[] = {{"sphere", false, 0.005, 0.7, 1.5}, {"band", true, 0.001, 0.25, 2.0}};
+  double pred_of[2] = {0, 0};
+  for (int c = 0; c < 2; c++) {
+    SCOPED_TRACE(cases[c].what);
+    std::vector<double> err, pred;
+    for (int rep = 0; rep < 15; rep++) {
+      const auto v = cases[c].band ? band_samples(t, 1000, cases[c].noise, 30, rng)
+                                   : synth::samples(t, 1000, cases[c].noise, rng);
+      ifit_result r;
+      ASSERT_EQ(fit(v, IFIT_MODEL_FULL, &r), IFIT_OK);
+      err.push_back(worst_direction_deg(r, t, rng));
+      pred.push_back(r.error_deg);
+    }
+    const double ratio = median(err) / median(pred);
+    EXPECT_GT(ratio, cases[c].lo) << median(err) << " vs " << median(pred);
+    EXPECT_LT(ratio, cases[c].hi) << median(err) << " vs " << median(pred);
+    pred_of[c] = median(pred);
+  }
+  // per unit of noise the band predicts more than twice the sphere's error
+  EXPECT_GT(pred_of[1] / 0.001, 2 * pred_of[0] / 0.005);
+}
+
+TEST(FitPredictedError, FallsAsTheSquareRootOfTheSamplesAndGrowsWithTheNoise) {
+  Rng rng(911);
+  const double s[3] = {1.2, 1, 0.9}, b[3] = {-800, 300, 4000};
+  const Truth t = synth::make_truth(2500, s, synth::random_rotation(rng), b);
+  for (ifit_model model : {IFIT_MODEL_SPHERE, IFIT_MODEL_AXIS, IFIT_MODEL_FULL}) {
+    SCOPED_TRACE(model);
+    ifit_result few, many, noisy;
+    ASSERT_EQ(fit(synth::samples(t, 1000, 0.004, rng), model, &few), IFIT_OK);
+    ASSERT_EQ(fit(synth::samples(t, 4000, 0.004, rng), model, &many), IFIT_OK);
+    ASSERT_EQ(fit(synth::samples(t, 1000, 0.012, rng), model, &noisy), IFIT_OK);
+    EXPECT_NEAR(many.error_deg / few.error_deg, 0.5, 0.12);
+    // 3x the noise: about 3x for full; the simpler models' residual is mostly
+    // their misfit of the ellipsoid, which the noise does not change
+    if (model == IFIT_MODEL_FULL) {
+      EXPECT_NEAR(noisy.error_deg / few.error_deg, 3.0, 0.6);
+    }
+  }
+}
+
+TEST(FitPredictedError, NoiseFreeIsNearZeroAFailureZeroAndAutoKeepsItsModels) {
+  Rng rng(912);
+  const double s[3] = {1.4, 1, 0.8}, b[3] = {100, 200, -300};
+  const Truth t = synth::make_truth(3000, s, synth::random_rotation(rng), b);
+  ifit_result r;
+  ASSERT_EQ(fit(synth::samples(t, 500, 0.0, rng), IFIT_MODEL_FULL, &r), IFIT_OK);
+  EXPECT_GE(r.error_deg, 0.0f);
+  EXPECT_LT(r.error_deg, 0.05f);  // the rounding to counts alone
+  ASSERT_NE(fit(synth::samples(t, 500, 0.003, rng, Pattern::kYaw), IFIT_MODEL_FULL, &r), IFIT_OK);
+  EXPECT_EQ(r.error_deg, 0.0f);
+  // auto's error is that of the model it chose, solved alone
+  const double round[3] = {1, 1, 1};
+  for (const Truth &u : {t, synth::make_truth(3000, round, synth::identity(), b)}) {
+    const auto v = synth::samples(u, 800, 0.004, rng);
+    ifit_result a, alone;
+    ASSERT_EQ(fit(v, IFIT_MODEL_AUTO, &a), IFIT_OK);
+    ASSERT_EQ(fit(v, static_cast<ifit_model>(a.model), &alone), IFIT_OK);
+    EXPECT_GT(a.error_deg, 0.0f);
+    EXPECT_EQ(a.error_deg, alone.error_deg) << int(a.model);
+  }
+}

@@ -86,6 +86,7 @@ uint8_t ifit_dev_save_verified(const ifit_device *dev, ifit_record *r) {
  * formats choose by (F_IF, F_IFZ: nonzero or zero). */
 typedef struct {
   ifit_record rec;
+  float   err_deg;   /* the fit's predicted worst-direction error, degrees */
   float   mres[3];   /* the model residuals of an auto fit */
   uint8_t status;    /* ifit_status of the fit: IFIT_OK (0) when it succeeded */
   uint8_t branch, reason;
@@ -97,26 +98,28 @@ typedef struct {
   uint8_t saved;     /* (a good sensor collection) stored by autosave */
   uint8_t hint;      /* refused for its coverage: which way to turn (IFIT_ENG_HINT_*) */
 } report;
-#define X_MRES    "\x44"
-#define X_STATUS  "\x50"
-#define X_BRANCH  "\x51"
-#define X_REASON  "\x52"
-#define X_BIC     "\x53"
-#define X_WHY     "\x54"
-#define X_EEPROM  "\x55"
-#define X_GOOD    "\x56"
-#define X_HOST    "\x57"
-#define X_SAVED   "\x58"
-#define X_HINT    "\x59"
-typedef char ifit_dev_check_report[offsetof(report, mres) == 0x44 && offsetof(report, status) == 0x50 &&
-                                           offsetof(report, saved) == 0x58 &&
-                                           offsetof(report, hint) == 0x59 ? 1 : -1];
+#define X_ERR     "\x44"
+#define X_MRES    "\x48"
+#define X_STATUS  "\x54"
+#define X_BRANCH  "\x55"
+#define X_REASON  "\x56"
+#define X_BIC     "\x57"
+#define X_WHY     "\x58"
+#define X_EEPROM  "\x59"
+#define X_GOOD    "\x5A"
+#define X_HOST    "\x5B"
+#define X_SAVED   "\x5C"
+#define X_HINT    "\x5D"
+typedef char ifit_dev_check_report[offsetof(report, err_deg) == 0x44 && offsetof(report, mres) == 0x48 &&
+                                           offsetof(report, status) == 0x54 &&
+                                           offsetof(report, saved) == 0x5C &&
+                                           offsetof(report, hint) == 0x5D ? 1 : -1];
 
 /* Shared by both reports (F_SUB, ifit_dev_out.c's table): the numbers
  * after the status, and how a good result ends its line (" source=host",
  * " saved=yes seq=S", " saved=no"). */
 const char ifit_dev_sub_report[] IFIT_FLASH =
-    " model=" F_NAME R_MODEL N_MODEL " n=" F_U16 R_N F_IFZ X_STATUS F_SUB SUB_NUMBERS F_FI " fs=" F_U8 R_FS
+    " model=" F_NAME R_MODEL N_MODEL " n=" F_U16 R_N F_IFZ X_STATUS F_SUB SUB_NUMBERS " perr=" F_FIX2 X_ERR F_FI " fs=" F_U8 R_FS
     F_IF X_HINT " hint=" F_NAME X_HINT N_HINT F_FI;
 const char ifit_dev_sub_tail[] IFIT_FLASH =
     F_IF X_HOST " source=host" F_FI F_IFZ X_HOST F_IF X_SAVED F_SUB SUB_SAVED F_FI
@@ -127,7 +130,7 @@ const char ifit_dev_sub_tail[] IFIT_FLASH =
 static const char RESULT_LINES[] IFIT_FLASH =
     "* result status=" F_NAME X_STATUS N_STATUS REPORT
     F_IFZ X_STATUS " branch=" F_NAME X_BRANCH N_BRANCH " reason=" F_NAME X_REASON N_REASON "\n" F_SUB SUB_MATRIX
-      F_IF X_BIC "* residuals sphere=" F_SCI X_MRES " axis=" F_SCI "\x48" " full=" F_SCI "\x4C" "\n" F_FI
+      F_IF X_BIC "* residuals sphere=" F_SCI X_MRES " axis=" F_SCI "\x4C" " full=" F_SCI "\x50" "\n" F_FI
     F_FI F_IF X_STATUS "\nerr " F_NAME X_STATUS N_STATUS F_MSG(X_STATUS N_STATUSMSG) "\n" F_FI
     F_IF X_WHY "err invalid_cal " F_NAME X_WHY N_RECST F_MSG(X_WHY N_RECMSG) "\n" F_FI
     F_IF X_EEPROM "err " F_NAME X_EEPROM N_ERR F_MSG(X_EEPROM N_ERRMSG) "\n" F_FI
@@ -144,10 +147,42 @@ typedef char ifit_dev_check_report_copy[
     offsetof(report, rec) == 0 && offsetof(ifit_record, a_inv) == offsetof(ifit_result, a_inv) &&
             offsetof(ifit_record, coverage) == offsetof(ifit_result, coverage) &&
             sizeof(ifit_record) == offsetof(ifit_record, coverage) + sizeof(float) &&
-            offsetof(report, mres) == sizeof(ifit_record) &&
+            offsetof(report, err_deg) == sizeof(ifit_record) &&
+            offsetof(report, err_deg) == offsetof(ifit_result, error_deg) &&
             offsetof(report, mres) == offsetof(ifit_result, model_residual) &&
             sizeof(((report *)0)->mres) == sizeof(((ifit_result *)0)->model_residual)
         ? 1 : -1];
+
+/* The top 16 bits of a float (sign, exponent, 7 bits of significand): for
+ * x >= 0 and a limit with zero low bits, x < limit iff they are below the
+ * limit's. */
+static uint16_t float_high(const float *x) {
+  uint16_t h;
+  memcpy(&h, (const char *)x + 2, sizeof h);  /* little-endian (ifit_record.c) */
+  return h;
+}
+
+/* Whether the board trusts a good fit of a sensor collection that passed
+ * validation (docs/MODELS.md, "When the board refuses"): IFIT_REC_OK, or
+ * IFIT_REC_E_COVERAGE (too few directions seen, for what the data fix) or
+ * IFIT_REC_E_UNCERTAIN. Both numbers are >= 0 (validated, and a square
+ * root), so their bits order as they do; a NaN error lies above all
+ * (limits: ifit_device.h, whose tests check their bits). */
+static IFIT_NOINLINE uint8_t distrust(const ifit_result *res) {
+  const uint8_t partial = float_high(&res->coverage) < IFIT_DEV_COV_MIN_HIGH;
+#if IFIT_ALS
+  if (float_high(&res->error_deg) < (partial ? IFIT_DEV_ERR_PARTIAL_HIGH : IFIT_DEV_ERR_MAX_HIGH)) {
+    return IFIT_REC_OK;
+  }
+#else
+  /* the uncorrected fit's noise bias, which the prediction leaves out,
+   * grows as coverage shrinks: partial coverage is never enough */
+  if (!partial && float_high(&res->error_deg) < IFIT_DEV_ERR_MAX_HIGH) {
+    return IFIT_REC_OK;
+  }
+#endif
+  return partial ? IFIT_REC_E_COVERAGE : IFIT_REC_E_UNCERTAIN;
+}
 
 /* After a solve: for a good fit of a sensor collection, make it the
  * calibration in use (saved first with autosave); then report it (cal stop:
@@ -159,8 +194,8 @@ static IFIT_NOINLINE void finish(ifit_device *dev, const ifit_result *res, uint8
   x.rec.model = res->model;
   x.rec.full_scale_gauss = dev->coll_fs;
   x.rec.n = res->n;
-  /* a_inv .. coverage and the model residuals: at the same offsets in both
-   * (checked below), so one copy */
+  /* a_inv .. coverage, the predicted error and the model residuals: at the
+   * same offsets in both (checked above), so one copy */
   memcpy(x.rec.a_inv, res->a_inv, offsetof(report, mres) + sizeof x.mres - offsetof(ifit_record, a_inv));
   x.status = res->status;
   x.branch = res->branch;
@@ -170,11 +205,13 @@ static IFIT_NOINLINE void finish(ifit_device *dev, const ifit_result *res, uint8
   x.good = x.status == IFIT_OK;
   if (x.good && !x.host) {
     x.why = ifit_rec_validate(&x.rec);
-    if (x.why == IFIT_REC_OK && x.rec.coverage < IFIT_DEV_COV_MIN) {
-      /* too few directions to trust it: refused, with the way to turn */
+    if (x.why == IFIT_REC_OK) {
+      x.why = distrust(res);
+    }
+    if (x.why == IFIT_REC_E_COVERAGE) {
+      /* with the way to turn */
       ifit_eng_progress p;
       ifit_engine_progress(&dev->eng, &p);
-      x.why = IFIT_REC_E_COVERAGE;
       x.hint = p.hint;
     }
     x.saved = dev->set.autosave;

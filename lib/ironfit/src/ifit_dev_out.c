@@ -30,7 +30,8 @@ IFIT_DEV_CHECK(s_reason, offsetof(ifit_result, reason) == 0x02);
 IFIT_DEV_CHECK(s_branch, offsetof(ifit_result, branch) == 0x03);
 IFIT_DEV_CHECK(s_ainv, offsetof(ifit_result, a_inv) == 0x08);  /* .. coverage: as the record */
 IFIT_DEV_CHECK(s_cov, offsetof(ifit_result, coverage) == 0x40);
-IFIT_DEV_CHECK(s_mres, offsetof(ifit_result, model_residual) == 0x44);
+IFIT_DEV_CHECK(s_err, offsetof(ifit_result, error_deg) == 0x44);
+IFIT_DEV_CHECK(s_mres, offsetof(ifit_result, model_residual) == 0x48);
 IFIT_DEV_CHECK(p_cov, offsetof(ifit_eng_progress, coverage) == 0x00);
 IFIT_DEV_CHECK(p_res, offsetof(ifit_eng_progress, residual) == 0x04);
 IFIT_DEV_CHECK(p_n, offsetof(ifit_eng_progress, n) == 0x08);

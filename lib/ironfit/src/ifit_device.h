@@ -52,6 +52,17 @@ extern "C" {
  * estimate, 0..1) is refused: `invalid_cal coverage` with a turn hint
  * (docs/PROTOCOL.md, "Result of a solve"; docs/MODELS.md, "Coverage"). */
 #define IFIT_DEV_COV_MIN 0.5f
+/* ... unless, with the noise-bias correction (IFIT_ALS), its predicted
+ * error (ifit_result.error_deg) is below this: the data fix the fit even
+ * where they do not go all round. Any fit predicted at IFIT_DEV_ERR_MAX_DEG
+ * or worse is refused, `invalid_cal uncertain` (docs/MODELS.md, "When the
+ * board refuses"). */
+#define IFIT_DEV_ERR_PARTIAL_DEG 0.3125f
+#define IFIT_DEV_ERR_MAX_DEG 3.0f
+/* The top 16 of the three's IEEE-754 bits (the low 16 are zero) */
+#define IFIT_DEV_COV_MIN_HIGH 0x3F00u
+#define IFIT_DEV_ERR_PARTIAL_HIGH 0x3EA0u
+#define IFIT_DEV_ERR_MAX_HIGH 0x4040u
 
 /* Settings (docs/PROTOCOL.md, "Settings"), in the protocol's own units. */
 typedef struct {

@@ -49,7 +49,7 @@ static uint8_t params(ifit_model model) {
 typedef char ifit_numbers_in_a_row[offsetof(ifit_result, residual_rms) ==
                                    offsetof(ifit_result, a_inv) + 13 * sizeof(float) ? 1 : -1];
 
-/* The numbers of one model's fit, a_inv .. coverage, zeroed; `auto` keeps
+/* The numbers of one model's fit, a_inv .. error_deg, zeroed; `auto` keeps
  * the models' residuals in model_residual across its fits. */
 static void zero_numbers(ifit_result *out) {
   memset((char *)out + offsetof(ifit_result, a_inv), 0,
@@ -146,14 +146,22 @@ IFIT_NOINLINE static ifit_status solve_quadric(const ifit_wmom *w, const ifit_re
   }
   /* mean (D.v)^2 of the corrected S is 1 - delta |v1|^2 (v1^T M' v1 = 1);
    * with a noise correction the samples' own comes from the raw moments */
+  const ifit_centred *cd = IFIT_WMOM_CD(w);
 #if IFIT_ALS
-  *unexplained = ifit_positive(IFIT_WMOM_CD(w)->noise_var)
+  *unexplained = ifit_positive(cd->noise_var)
                      ? ifit_raw_mean_square(w, work->quad.v)
                      : 1.0f - r->delta * v1_norm2;
 #else
-  (void)w;
   *unexplained = 1.0f - r->delta * v1_norm2;
 #endif
+#if IFIT_ALS
+  /* the running estimate and auto's models that cannot win skip it: with
+   * the noise bound, auto has few cycles left to its 4 M */
+  if (cd->error_wanted)
+#endif
+  {
+    out->error_deg = ifit_error_deg(r, work, *unexplained, cd->n);
+  }
   return ifit_quadric_eig(work->quad.v, model == IFIT_MODEL_PLANAR ? 2 : 3, &work->quad);
 }
 
@@ -251,7 +259,13 @@ IFIT_NOINLINE static ifit_status fit_auto(ifit_centred *cd, ifit_result *out) {
   const uint16_t n = cd->n;
   ifit_model best = 0;
   float best_rms2 = 0.0f;
+#if IFIT_ALS
+  const uint8_t wanted = cd->error_wanted;
+#endif
   for (ifit_model m = IFIT_MODEL_SPHERE; m <= IFIT_MODEL_FULL; m++) {
+#if IFIT_ALS
+    cd->error_wanted = wanted && m == IFIT_MODEL_FULL;  /* full may win; the others are solved again */
+#endif
     if (fit_model(cd, shape3, m, IFIT_REASON_BIC, out) == IFIT_OK) {
       const float rms = out->residual_rms;
       out->model_residual[m - 1] = rms;
@@ -264,6 +278,9 @@ IFIT_NOINLINE static ifit_status fit_auto(ifit_centred *cd, ifit_result *out) {
     }
   }
   if (best && best != IFIT_MODEL_FULL) {
+#if IFIT_ALS
+    cd->error_wanted = wanted;
+#endif
     (void)fit_model(cd, shape3, best, IFIT_REASON_BIC, out);
   }
   return out->status;
@@ -310,12 +327,12 @@ IFIT_NOINLINE float ifit_noise_bound(ifit_centred *cd) {
 /* The lent scratch holds the centred moments (ifit_fit_work). */
 typedef char ifit_work_fits[sizeof(ifit_centred) <= IFIT_FIT_WORK_BYTES ? 1 : -1];
 
-#if IFIT_ALS
-/* ifit_fit_work, with the noise-bias correction if `correct`. */
+/* ifit_fit_work; `final`: a calibration, not the running estimate, so with
+ * (IFIT_ALS) the noise-bias correction. */
 static ifit_status fit_work(const ifit_moments *m, ifit_model model, ifit_result *out, void *work,
-                            uint8_t correct) {
-#else
-ifit_status ifit_fit_work(const ifit_moments *m, ifit_model model, ifit_result *out, void *work) {
+                            uint8_t final) {
+#if !IFIT_ALS
+  (void)final;
 #endif
   if (out == NULL) {
     return IFIT_E_BAD_ARG;
@@ -339,7 +356,8 @@ ifit_status ifit_fit_work(const ifit_moments *m, ifit_model model, ifit_result *
         ifit_mom_centre(m, cd);
 #if IFIT_ALS
         cd->noise_est = 0.0f;  /* the running estimate's, and planar's: uncorrected */
-        if (correct && model != IFIT_MODEL_PLANAR) {
+        cd->error_wanted = final;
+        if (final && model != IFIT_MODEL_PLANAR) {
           cd->noise_est = ifit_noise_bound(cd);
           /* the bound moved the moments: exactly raw again for the checks,
            * the plain fit and the corrected ones' starting point */
@@ -358,7 +376,6 @@ ifit_status ifit_fit_work(const ifit_moments *m, ifit_model model, ifit_result *
   return st;
 }
 
-#if IFIT_ALS
 ifit_status ifit_fit_work(const ifit_moments *m, ifit_model model, ifit_result *out, void *work) {
   return fit_work(m, model, out, work, 1);
 }
@@ -367,7 +384,6 @@ ifit_status ifit_fit_estimate(const ifit_moments *m, ifit_model model, ifit_resu
   ifit_centred cd;
   return fit_work(m, model, out, &cd, 0);
 }
-#endif
 
 /* The centred moments on this frame: what ifit_fit_work's callers lend. */
 ifit_status ifit_fit(const ifit_moments *m, ifit_model model, ifit_result *out) {

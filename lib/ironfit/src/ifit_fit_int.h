@@ -33,13 +33,11 @@ typedef struct {
   int8_t k;         /* w = (m - c) / 2^k */
 } ifit_wmom;
 
-#if IFIT_ALS
-/* The moments' owner, whose noise_var they carry: with IFIT_ALS mu is
- * always a writable ifit_centred's (ifit_fit_work's scratch), so no pointer
- * to it is kept (2 B less on a solve's frame). */
+/* The moments' owner (its n, with IFIT_ALS the noise_var they carry): mu
+ * is always a writable ifit_centred's (ifit_fit_work's scratch), so no
+ * pointer to it is kept (2 B less on a solve's frame). */
 #define IFIT_WMOM_CD(w) \
   ((ifit_centred *)(void *)((char *)(uintptr_t)(w)->mu - offsetof(ifit_centred, mu)))
-#endif
 
 /* One model's scatter matrix S / n, linear block first (q columns: x, y,
  * (z,) 1; then the p quadratic ones), factored once for both branches:
@@ -58,15 +56,10 @@ typedef struct {
 
 ifit_status ifit_reduce(const ifit_wmom *w, ifit_model model, ifit_reduced *r);
 
-/* ifit_fit without the noise-bias correction: the engine's running estimate
- * (a sphere every 32 samples, where the bound's 1.5 to 2 M cycles would
- * stall the sample loop; the anchor needs no better). Without IFIT_ALS it
- * is ifit_fit. */
-#if IFIT_ALS
+/* ifit_fit without the noise-bias correction (IFIT_ALS): the engine's
+ * running estimate (a sphere every 32 samples, where the bound's 1.5 to 2 M
+ * cycles would stall the sample loop; the anchor needs no better). */
 ifit_status ifit_fit_estimate(const ifit_moments *m, ifit_model model, ifit_result *out);
-#else
-#define ifit_fit_estimate ifit_fit
-#endif
 
 /* The model's columns and S / n of them, packed lower, into r. */
 void ifit_scatter(const ifit_wmom *w, ifit_model model, ifit_reduced *r);
@@ -117,6 +110,12 @@ float ifit_raw_mean_square(const ifit_wmom *w, const float v[IFIT_NV]);
  * residual; the rest of work->quad is left undefined. */
 ifit_status ifit_solve_branch(const ifit_reduced *r, ifit_model model, uint8_t branch,
                               ifit_branch_work *work, float *v1_norm2);
+
+/* The predicted worst-direction error (degrees, docs/MODELS.md "Predicted
+ * error") of the fit ifit_solve_branch left in work, whose residual's mean
+ * square is `unexplained`, on n_samples samples. */
+float ifit_error_deg(const ifit_reduced *r, const ifit_branch_work *work, float unexplained,
+                     uint16_t n_samples);
 
 /* Sign rule and eigen-decomposition into q; v may be q->v itself. */
 ifit_status ifit_quadric_eig(const float v[IFIT_NV], uint8_t dim, ifit_quadric *q);

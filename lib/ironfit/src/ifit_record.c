@@ -35,7 +35,7 @@
 static const char rec_names[] IFIT_FLASH =
     "ok\0bad_arg\0none\0magic\0version\0crc\0model\0source\0full_scale\0"
     "not_finite\0field\0offset\0asymmetric\0not_pd\0scale\0quality\0fit\0"
-    "write\0coverage\0unknown";
+    "write\0coverage\0uncertain\0unknown";
 
 /* The n-th string of a list of IFIT_REC_STATUS_COUNT + 1; past the end, the
  * last one ("unknown"). The walk is the shell's (one copy in flash). */
@@ -69,6 +69,7 @@ static const char rec_messages[] IFIT_FLASH =
     "fit failed\0"
     "write not kept\0"
     "too few directions seen\0"
+    "predicted error too large\0"
     "unknown";
 
 const char *ifit_rec_status_message(ifit_rec_status s) { return rec_nth(rec_messages, s); }

@@ -47,7 +47,9 @@ extern "C" {
 #define IFIT_REC_E_WRITE       17  /* storage did not keep a written byte */
 #define IFIT_REC_E_COVERAGE    18  /* not from validation: the device refuses a fit of a
                                       sensor collection that saw too few directions */
-#define IFIT_REC_STATUS_COUNT  19
+#define IFIT_REC_E_UNCERTAIN  19  /* not from validation: the device refuses a fit of a
+                                      sensor collection whose predicted error is too large */
+#define IFIT_REC_STATUS_COUNT  20
 typedef uint8_t ifit_rec_status;
 
 /* Short wire name ("ok", "crc", ...) and a one-line message. On AVR both are

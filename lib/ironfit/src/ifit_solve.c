@@ -253,6 +253,10 @@ static void build_k(const ifit_reduced *r, const int8_t *c, float *k) {
   }
 }
 
+/* Where the solve leaves x = [v2; v1], the fit in the model's column
+ * order: in K's upper part, clear of v. */
+#define X_OF(work) ((work)->solve.k + IFIT_NV + 1)
+
 /* Out of line: see solve_quadric in ifit_fit.c (flash). */
 IFIT_NEAR_FP IFIT_NOINLINE ifit_status ifit_solve_branch(const ifit_reduced *r, ifit_model model,
                                             uint8_t branch, ifit_branch_work *work,
@@ -287,7 +291,7 @@ IFIT_NEAR_FP IFIT_NOINLINE ifit_status ifit_solve_branch(const ifit_reduced *r, 
   }
   /* x = [v2; v1] = L^-T [0; w] in the model's column order, in K's upper
    * part: v1 = L1^-T w, and v2 = -S22^-1 S21 v1 through the rows of Y^T. */
-  float *x = k + IFIT_NV + 1;
+  float *x = X_OF(work);
   memset(x, 0, q * sizeof *x);
   memcpy(x + q, w, p * sizeof *x);
   ifit_tri_solve_t(r->f, n, x, 0);
@@ -304,4 +308,46 @@ IFIT_NEAR_FP IFIT_NOINLINE ifit_status ifit_solve_branch(const ifit_reduced *r, 
     }
   }
   return IFIT_OK;
+}
+
+/* Inverse iterations for the weak direction: the eigenvalue converges as
+ * (lambda2 / lambda3)^i; on partial coverage, where the answer matters,
+ * lambda2 lies far below lambda3, and on a whole sphere, where they are
+ * close, the figure is within 20% of the converged one (accuracy suite). */
+#define IFIT_WEAK_ITERS 3
+
+/* Predicted worst-direction error per unit of sqrt(residual / (n lambda2)),
+ * degrees (docs/MODELS.md, "Predicted error"): 2 rad, which the accuracy
+ * suite's whole-sphere cases bear out. */
+#define IFIT_ERROR_DEG 114.59156f
+
+/* The fit's predicted error, IFIT_ERROR_DEG sqrt(residual / (n lambda2 |y|^2)).
+ * y is the fit's quadratic part v1 and lambda2 the smallest eigenvalue of
+ * the ridged Schur complement M' = L1 L1^T on the complement of v1 (a
+ * sphere, whose v1 is one number: all of x and S' = L L^T), by inverse
+ * iteration deflated against y from all ones; residual is the mean square
+ * of x's residuals, as unexplained is (v1^T M' v1 = 1). The eigenvector is
+ * the fit's worst-determined direction. Its vector on this frame: no deeper
+ * than the branch solve's. */
+IFIT_NEAR_FP IFIT_NOINLINE float ifit_error_deg(const ifit_reduced *r, const ifit_branch_work *work,
+                                                float unexplained, uint16_t n_samples) {
+  const uint8_t n = r->n, off = r->p > 1 ? r->q : 0, m = (uint8_t)(n - off);
+  const float *y = X_OF(work) + off;
+  float z[IFIT_NV];
+  const float y2 = ifit_dot(y, y, m);
+  for (float *zi = z; zi < z + m;) {
+    *zi++ = 1.0f;
+  }
+  float norm;
+  for (uint8_t it = 0;; it++) {
+    ifit_axpy(z, y, -ifit_dot(z, y, m) / y2, m);
+    norm = sqrtf(ifit_dot(z, z, m));  /* after the first: |M'^-1 z| for a unit z, 1 / lambda2 */
+    if (it == IFIT_WEAK_ITERS) {
+      break;
+    }
+    ifit_axpy(z, z, 1.0f / norm - 1.0f, m);  /* z / norm; a zero norm ends in NaN, refused */
+    ifit_tri_solve(r->f, n, z, off);
+    ifit_tri_solve_t(r->f, n, z, off);
+  }
+  return IFIT_ERROR_DEG * sqrtf(fabsf(unexplained) * norm / (y2 * (float)n_samples));
 }

@@ -113,6 +113,8 @@ typedef struct {
   float    field;           /* field magnitude, input units */
   float    residual_rms;    /* RMS of (|h|^2 - 1) / 2, fraction of the field */
   float    coverage;        /* 0..1: ifit_fit leaves 0; the caller bins calibrated samples */
+  float    error_deg;       /* predicted worst-direction error, degrees (docs/MODELS.md,
+                               "Predicted error"); 0 on error */
   float    model_residual[3]; /* auto: residual_rms of sphere, axis, full (0 = failed) */
 } ifit_result;
 
