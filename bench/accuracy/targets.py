@@ -8,9 +8,11 @@ For each of our firmware rows, on every case of the suite:
 * within ML_FACTOR x the float64 maximum-likelihood fit (`ml-lm`): 1.2 on whole-sphere
   cases, 2 on hemisphere and band cases; none for yaw-only (a level turn cannot show
   the 3-D truth);
-* a refusal meets a target only on hemisphere and band cases (the issue's "or refuses
-  with a clear reason"), and only for the coverage reason; a peer that fails (half its
-  seeds or more) is beaten by any answer.
+* a refusal meets a target only on hemisphere and band cases, for one of the board's
+  reasons (too little coverage, or a predicted error too large), and only where no method
+  can do well (the issue's "or refuses with a clear reason where no method can do well"):
+  where none of lg-tutorial, eig10 and ml-lm has a median below GOOD_DEG; a peer that
+  fails (half its seeds or more) is beaten by any answer.
 """
 
 from __future__ import annotations
@@ -26,6 +28,8 @@ ML = "ml-lm"
 NOT_WORSE_TOL = 0.05
 ML_FACTOR = {"sphere": 1.2, "hemisphere": 2.0, "band": 2.0}
 REFUSAL_ALLOWED = ("hemisphere", "band")
+REFUSAL_REASONS = {"coverage", "uncertain"}  # the board's (ironfit.prediction.board_refusal)
+GOOD_DEG = 1.0  # a method "does well" with a median worst-direction error below this
 
 
 @dataclass(frozen=True)
@@ -41,18 +45,27 @@ def _median(case: Json, method: str) -> float | None:
     return case["summary"][method]["median_deg"]
 
 
-def _refused_for_coverage(case: Json, method: str) -> bool:
+def _refused(case: Json, method: str) -> bool:
+    """Failed (median None) for the board's reasons only."""
     s = case["summary"][method]
-    return s["median_deg"] is None and set(s["reasons"]) == {"coverage"}
+    return s["median_deg"] is None and bool(s["reasons"]) and set(s["reasons"]) <= REFUSAL_REASONS
+
+
+def _someone_does_well(case: Json) -> bool:
+    medians = [_median(case, m) for m in (*PEERS, ML)]
+    return any(m is not None and m < GOOD_DEG for m in medians)
 
 
 def _against(case: Json, method: str, other: str, limit: float) -> tuple[bool, str]:
     ours, theirs = _median(case, method), _median(case, other)
     coverage = case["factors"]["coverage"]
     if ours is None:
-        if _refused_for_coverage(case, method) and coverage in REFUSAL_ALLOWED:
-            return True, "refused (coverage)"
-        return False, f"failed ({', '.join(case['summary'][method]['reasons']) or '?'})"
+        reasons = ", ".join(sorted(case["summary"][method]["reasons"])) or "?"
+        if _refused(case, method) and coverage in REFUSAL_ALLOWED:
+            if not _someone_does_well(case):
+                return True, f"refused ({reasons})"
+            return False, f"refused ({reasons}) where a method does well"
+        return False, f"failed ({reasons})"
     if theirs is None:
         return True, f"{other} failed"
     ratio = ours / theirs
@@ -87,7 +100,7 @@ def lines(doc: Json) -> list[str]:
         " worst-direction error",
         f"  not worse: at most {NOT_WORSE_TOL:.0%} above the peer's median; ml-lm: within"
         f" {ML_FACTOR['sphere']:g}x (sphere) or {ML_FACTOR['hemisphere']:g}x (hemisphere, band,"
-        " where a coverage refusal also counts)",
+        f" where a refusal counts if no method is below {GOOD_DEG:g} degree)",
     ]
     for method in OURS:
         mine = [f for f in found if f.method == method]

@@ -37,7 +37,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from . import reference
+from . import prediction, reference
 from .coverage import coverage_fraction
 from .moments import EXPONENTS, MomentSums, moment_sums
 from .result import REASON_BIC, FitResult, failed
@@ -121,7 +121,7 @@ def _binomial_terms(a: int, b: int, c: int) -> list[tuple[int, int, int, int, in
 _SHIFT = tuple(_binomial_terms(*e) for e in EXPONENTS)
 
 
-def _shifted(values: list, shift: tuple) -> list:
+def shifted_moments(values: list, shift: tuple) -> list:
     """Moments (or sums) of m - shift from those of m, exactly in the numbers' own type."""
     powers = [[(-s) ** e for e in range(5)] for s in shift]
     px, py, pz = powers
@@ -139,11 +139,11 @@ def scaled_moments(sums: MomentSums) -> ScaledMoments:
         raise ValueError("no samples")
     n = sums.n
     c_int = tuple(_round_half_away(sums.sums[i], n) for i in (1, 2, 3))
-    exact = _shifted(list(sums.sums), c_int)
+    exact = shifted_moments(list(sums.sums), c_int)
     mean_int = [s / n for s in exact]  # int / int: correctly rounded
     centre = np.array([sums.sums[i] / n for i in (1, 2, 3)])  # = samples.mean(axis=0)
     offset = tuple(float(centre[i] - c_int[i]) for i in range(3))  # |offset| <= 0.5 count
-    central = np.array(_shifted(mean_int, offset))
+    central = np.array(shifted_moments(mean_int, offset))
     sigma2 = float(central[4] + central[7] + central[9])
     sigma = math.sqrt(sigma2) if sigma2 > 0.0 else 0.0
     mu = central / sigma**_DEGREE if sigma > 0.0 else central
@@ -332,7 +332,8 @@ def _solve(mom: ScaledMoments, model: str, s2: float) -> FitResult:
     a_inv = a_inv_w / mom.sigma
     b = mom.centre + mom.sigma * b_w
     field = mom.sigma * field_w
-    if not all(math.isfinite(x) for x in [*a_inv.ravel(), *b, field, residual]):
+    error_deg = prediction.predicted_error_moments(mom, model, a_inv, b, s2)
+    if not all(math.isfinite(x) for x in [*a_inv.ravel(), *b, field, residual, error_deg]):
         return failed(Status.NUMERIC, model, ENGINE, mom.n)
     return FitResult(
         status=Status.OK.wire_name,
@@ -344,6 +345,7 @@ def _solve(mom: ScaledMoments, model: str, s2: float) -> FitResult:
         field=field,
         residual_rms=residual,
         coverage=0.0,
+        error_deg=error_deg,
         branch=branch,
         message=Status.OK.message,
     )

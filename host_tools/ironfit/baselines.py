@@ -42,8 +42,7 @@ from typing import Union
 
 import numpy as np
 
-from . import core, refine, tutorial
-from .coverage import BOARD_COVERAGE_MIN as COVERAGE_MIN
+from . import core, prediction, refine, tutorial
 from .moments import MAX_N_BOARD
 from .status import Status
 
@@ -115,14 +114,17 @@ def _board_collection(
     samples: np.ndarray, model: str, als: bool = False
 ) -> core.EngineRun | Failure:
     """The board's sensor collection of `samples`: the engine run, or the board's refusal
-    (`overflow` past its sums; `coverage` below COVERAGE_MIN, as the board refuses);
+    (`overflow` past its sums; `coverage` or `uncertain` as the board refuses,
+    prediction.board_refusal);
     `als`: with the IFIT_ALS build of the core."""
     m = checked_samples(samples)
     if len(m) > MAX_N_BOARD:
         return Failure(Status.OVERFLOW.wire_name)  # the board's sums refuse the rest
     run = core.engine_collect(m, model, als=als)  # int16 range and integers checked here
-    if run.result.status == Status.OK and run.result.coverage < COVERAGE_MIN:
-        return Failure("coverage")
+    if run.result.status == Status.OK:
+        refusal = prediction.board_refusal(run.result.coverage, run.result.error_deg, als)
+        if refusal is not None:
+            return Failure(refusal)
     return run
 
 

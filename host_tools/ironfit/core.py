@@ -9,6 +9,7 @@ the header and compares every offset).
 from __future__ import annotations
 
 import ctypes
+import math
 import os
 from dataclasses import dataclass
 from functools import lru_cache
@@ -18,7 +19,7 @@ import numpy as np
 
 from .errors import CoreLibraryError
 from .moments import MOM_COUNT, MomentSums, as_int16_samples
-from .result import BRANCH_FROBENIUS, BRANCH_LG, MODEL_CHOICES, FitResult
+from .result import BRANCH_FROBENIUS, BRANCH_LG, MODEL_CHOICES, FitResult, failed
 from .status import Status
 
 ENGINE = "c"
@@ -383,6 +384,9 @@ def fit(
 
 def _to_result(raw: Result, scale: float, coverage: float) -> FitResult:
     model = model_name(raw.model)
+    if raw.status == Status.OK and not math.isfinite(raw.error_deg):
+        # a degenerate weak direction (the board refuses such a fit as `uncertain`)
+        return failed(Status.NUMERIC, model, ENGINE, int(raw.n))
     residuals = {}
     if raw.reason == REASONS.index("bic"):
         residuals = {m: float(r) for m, r in zip(("sphere", "axis", "full"), raw.model_residual)}
@@ -396,6 +400,7 @@ def _to_result(raw: Result, scale: float, coverage: float) -> FitResult:
         field=float(raw.field) * scale,
         residual_rms=float(raw.residual_rms),
         coverage=coverage,
+        error_deg=float(raw.error_deg),
         branch=BRANCHES[raw.branch] if raw.branch < len(BRANCHES) else str(raw.branch),
         reason=REASONS[raw.reason] if raw.reason < len(REASONS) else str(raw.reason),
         model_residuals=residuals,

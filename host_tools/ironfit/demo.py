@@ -139,7 +139,7 @@ class Demo:
         if not fit.ok:
             raise DemoError(f"the board's fit failed: {fit.result.status}: {fit.result.message}")
         r = fit.result
-        self.detail(one_line(fit, judge(r.residual_rms, r.coverage, fit.field_ut)))
+        self.detail(one_line(fit, judge(r.residual_rms, r.coverage, fit.field_ut, r.error_deg)))
         seq = board.check_command("cal save").fields.get("seq", "?")
         self.detail(f"saved to EEPROM (seq {seq})")
         return fit

@@ -602,6 +602,7 @@ class CalFields:
     field_ut: float = 0.0  # microtesla
     residual_rms: float = 0.0  # fraction of the field
     coverage: float = 0.0  # 0..1
+    error_deg: float | None = None  # predicted worst-direction error, degrees (fits only)
     fs: int = 0  # gauss
     source: str = ""  # board, host, motioncal
     saved: bool = False
@@ -612,7 +613,7 @@ class CalFields:
         return self.model == "identity"
 
     def to_json(self) -> dict[str, Any]:
-        return {
+        out = {
             "model": self.model,
             "n": self.n,
             "field": self.field,
@@ -624,6 +625,9 @@ class CalFields:
             "saved": self.saved,
             "seq": self.seq,
         }
+        if self.error_deg is not None:  # a fit's line; a stored record has none
+            out["error_deg"] = self.error_deg
+        return out
 
 
 def cal_fields(line: Line) -> CalFields:
@@ -645,6 +649,7 @@ def cal_fields(line: Line) -> CalFields:
         field_ut=num("field_uT"),
         residual_rms=num("res"),
         coverage=num("cov"),
+        error_deg=num("perr") if "perr" in f else None,
         fs=integer("fs"),
         source=f.get("source", ""),
         saved=f.get("saved") == "yes",

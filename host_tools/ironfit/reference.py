@@ -15,6 +15,7 @@ from functools import cached_property
 
 import numpy as np
 
+from . import prediction
 from .coverage import coverage_fraction
 from .result import (
     BRANCH_FROBENIUS,
@@ -392,7 +393,8 @@ def _fit_model(
         return failed(failure.status, model, ENGINE, data.n, reason=reason)
     h = _calibrated(data.m, cal)
     residual = _residual(h, planar)
-    numbers = [*cal.a_inv.ravel(), *cal.b, cal.field, residual]
+    error_deg = prediction.predicted_error_deg(data.m, model, cal.a_inv, cal.b)
+    numbers = [*cal.a_inv.ravel(), *cal.b, cal.field, residual, error_deg]
     if not all(math.isfinite(v) for v in numbers):
         return failed(Status.NUMERIC, model, ENGINE, data.n, reason=reason)
     return FitResult(
@@ -405,6 +407,7 @@ def _fit_model(
         field=cal.field,
         residual_rms=residual,
         coverage=coverage_fraction(h, planar=planar) if coverage else 0.0,
+        error_deg=error_deg,
         branch=branch,
         reason=reason,
         message=Status.OK.message,

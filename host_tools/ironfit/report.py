@@ -90,14 +90,15 @@ def host_coverage(inp: ReportInput) -> float:
 
 
 def verdict(
-    residual_rms: float, coverage_value: float, field_value_ut: float | None
+    residual_rms: float, coverage_value: float, field_value_ut: float | None,
+    error_deg: float = 0.0,
 ) -> tuple[str, list[str]]:
     """`ironfit calibrate`'s verdict; with the field unknown, its field check is skipped."""
     if field_value_ut is not None:
-        v = judge(residual_rms, coverage_value, field_value_ut)
+        v = judge(residual_rms, coverage_value, field_value_ut, error_deg)
         return v.word, list(v.reasons)
     low, high = EARTH_FIELD_UT
-    v = judge(residual_rms, coverage_value, (low + high) / 2)  # a field the check passes
+    v = judge(residual_rms, coverage_value, (low + high) / 2, error_deg)  # a field that passes
     return v.word, [*v.reasons, "field strength not judged: the sensitivity is unknown"]
 
 
@@ -209,6 +210,7 @@ def _summary_rows(inp: ReportInput) -> list[str]:
     if inp.board_coverage is not None:
         cov += f"; the board's running estimate: {100 * inp.board_coverage:.1f} %"
     rows.append(_row("coverage", _e(cov)))
+    rows.append(_row("predicted error", _e(f"{r.error_deg:.2f} degrees in the worst direction")))
     if r.model_residuals:
         parts = ", ".join(f"{m} {100 * v:.3f} %" for m, v in r.model_residuals.items())
         rows.append(_row("auto: residual per model", _e(parts + " (0 = failed)")))
@@ -230,7 +232,7 @@ def _verdict_section(inp: ReportInput) -> list[str]:
             f"<p>{_e(r.message)}</p>",
         ]
     # The source's own coverage (the board's estimate for calibrate), as its verdict used.
-    word, reasons = verdict(r.residual_rms, r.coverage, field_ut(inp))
+    word, reasons = verdict(r.residual_rms, r.coverage, field_ut(inp), r.error_deg)
     why = "".join(f"<li>{_e(reason)}</li>" for reason in reasons)
     return [
         f'<h2>Verdict: <span class="{word}">{_e(word)}</span></h2>',

@@ -49,6 +49,7 @@ class FitResult:
     field: float = 0.0  # field magnitude, input units
     residual_rms: float = 0.0  # RMS((|h|^2 - 1) / 2), fraction of the field
     coverage: float = 0.0  # fraction of direction bins hit, 0..1
+    error_deg: float = 0.0  # predicted worst-direction error, degrees (ironfit.prediction)
     branch: str = BRANCH_LG  # "lg" or "frobenius" (docs/MODELS.md, elongated ellipsoids)
     reason: str = REASON_REQUESTED  # why this model: "requested", "coplanar", "bic"
     # auto: residual_rms of sphere, axis, full (0 = that model failed)
@@ -76,6 +77,7 @@ class FitResult:
             "n": int(self.n),
             "residual_rms": _num(self.residual_rms),
             "coverage": _num(self.coverage),
+            "error_deg": _num(self.error_deg),
             "branch": self.branch,
             "reason": self.reason,
             "model_residuals": {k: _num(v) for k, v in self.model_residuals.items()},

@@ -474,7 +474,7 @@ class FakeBoard:
         if r.ok:
             ut = r.field * SENS_MGAUSS[c.fs] * 0.1
             text += f" field={sci(r.field)} field_uT={ut:.3f} res={sci(r.residual_rms)}"
-            text += f" cov={r.coverage:.4f}"
+            text += f" cov={r.coverage:.4f} perr={r.error_deg:.2f}"
         return text + f" fs={c.fs}"
 
     def _used(self, c: Collection) -> bool:

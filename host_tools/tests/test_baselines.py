@@ -317,10 +317,10 @@ def test_outputs_keep_the_previous_results(small_run, tmp_path):
 # ---- the targets ---------------------------------------------------------------------------
 
 
-def _case(coverage: str, **medians: float | None) -> dict:
-    """A case of a run with these medians (None: refused for coverage)."""
+def _case(coverage: str, reasons: tuple[str, ...] = ("coverage",), **medians: float | None) -> dict:
+    """A case of a run with these medians (None: refused for `reasons`)."""
     summary = {
-        m: {"median_deg": v, "reasons": {} if v is not None else {"coverage": 10}}
+        m: {"median_deg": v, "reasons": {} if v is not None else {r: 10 for r in reasons}}
         for m, v in medians.items()
     }
     return {"name": "c", "factors": {"coverage": coverage}, "summary": summary}
@@ -352,6 +352,16 @@ def test_targets_a_coverage_refusal_counts_only_off_the_whole_sphere():
     sphere = _case("sphere", **{"ironfit-als-auto": None, "lg-tutorial": 0.1, "eig10": 0.1,
                                 "ml-lm": 0.1})
     assert not any(_met(sphere).values())
+
+
+def test_targets_a_refusal_counts_only_where_no_method_does_well():
+    """Below targets.GOOD_DEG (1 degree) some method does well: refusing is then a miss."""
+    low_noise = _case("band", **{"ironfit-als-auto": None, "lg-tutorial": 0.3, "eig10": 0.25,
+                                 "ml-lm": 0.5})
+    assert not any(_met(low_noise).values())
+    uncertain = _case("band", reasons=("uncertain",),
+                      **{"ironfit-als-auto": None, "lg-tutorial": 5.3, "eig10": 1.1, "ml-lm": None})
+    assert all(_met(uncertain).values())
 
 
 def test_the_saved_run_prints_its_targets_and_the_mega_meets_them_all():

@@ -44,6 +44,9 @@ def test_verdict_limits_are_the_documented_ones():
     assert f"coverage >= {100 * calibrate.FAIR_COVERAGE:.0f} %" in text
     low, high = calibrate.EARTH_FIELD_UT
     assert f"{low:.0f}..{high:.0f} uT" in text
+    good = calibrate.GOOD_ERROR_DEG
+    assert f'(`error_deg`, docs/MODELS.md "Predicted error") below {good:g} degree' in text
+    assert f"the predicted error below {calibrate.ERROR_MAX_DEG:g} degrees" in text
 
 
 def keys_in(text: str) -> set[str]:

@@ -24,6 +24,7 @@ from ..device import (
 )
 from ..errors import EXIT_FIT_FAILED, EXIT_OK, InputError
 from ..ports import Console, add_port_arguments, connect
+from ..prediction import BOARD_ERROR_MAX_DEG as ERROR_MAX_DEG
 from ..result import MODEL_CHOICES, FitResult
 from ..status import Status, status_from_name
 from . import Outcome
@@ -53,6 +54,8 @@ GOOD_RESIDUAL = 0.02  # residual_rms at most this: good
 FAIR_RESIDUAL = 0.05  # at most this: usable
 GOOD_COVERAGE = 0.70  # fraction of the 72 direction bins seen
 FAIR_COVERAGE = BOARD_COVERAGE_MIN  # the board refuses a sensor collection's fit below this
+GOOD_ERROR_DEG = 1.0  # predicted worst-direction error below this: good; the board refuses
+# from ERROR_MAX_DEG (3) on
 EARTH_FIELD_UT = (20.0, 70.0)  # Earth's field is 25..65 uT; outside: a magnet nearby, or wrong fs
 
 
@@ -77,10 +80,16 @@ class Verdict:
     reasons: tuple[str, ...]
 
 
-def judge(residual_rms: float, coverage: float, field_ut: float) -> Verdict:
+def judge(residual_rms: float, coverage: float, field_ut: float, error_deg: float = 0.0) -> Verdict:
     """How far to trust a calibration (limits above; the worst finding decides)."""
     reasons = []
     rank = 0  # 0 good, 1 fair, 2 poor
+    if not error_deg < ERROR_MAX_DEG:
+        rank = 2
+        reasons.append(f"predicted error {error_deg:.2f} degrees (from {ERROR_MAX_DEG:g}: poor)")
+    elif error_deg >= GOOD_ERROR_DEG:
+        rank = 1
+        reasons.append(f"predicted error {error_deg:.2f} degrees (good: < {GOOD_ERROR_DEG:g})")
     if residual_rms > FAIR_RESIDUAL:
         rank = 2
         reasons.append(f"residual {100 * residual_rms:.1f} % (above {100 * FAIR_RESIDUAL:.0f} %)")
@@ -123,8 +132,11 @@ def _failed(status: str, model: str, n: int, message: str) -> FitResult:
 def _fit_message(code: str, board_message: str, line: Line | None = None) -> str:
     """Why a collection gave no calibration; `line` (`* result` or `! cal failed`) has the
     coverage and the turn hint of a fit the board refused for its coverage."""
-    if code == "invalid_cal" and board_message.split()[:1] == ["coverage"] and line is not None:
+    reason = board_message.split()[:1]
+    if code == "invalid_cal" and reason == ["coverage"] and line is not None:
         return coverage_refusal(_number(line, "cov"), line.fields.get("hint", "-"))
+    if code == "invalid_cal" and reason == ["uncertain"] and line is not None:
+        return uncertain_refusal(_number(line, "perr"))
     try:
         return status_from_name(code).message
     except ValueError:
@@ -139,6 +151,15 @@ def coverage_refusal(coverage: float, hint: str) -> str:
     return (
         f"the board refused the fit: its samples cover {100 * coverage:.0f} % of the directions, "
         f"it needs {100 * FAIR_COVERAGE:.0f} %; {turn}, then calibrate again"
+    )
+
+
+def uncertain_refusal(error_deg: float) -> str:
+    """The board's refusal of a fit predicted too far off, as advice."""
+    return (
+        f"the board refused the fit: its predicted error is {error_deg:.2f} degrees, the limit "
+        f"{ERROR_MAX_DEG:g}; the samples scatter too much for their number: collect more of "
+        "them, turn the board more slowly, and keep it away from steel, magnets and motors"
     )
 
 
@@ -165,6 +186,7 @@ def fit_from_stop(reply: Reply) -> BoardFit:
         field=_number(head, "field"),
         residual_rms=_number(head, "res"),
         coverage=_number(head, "cov"),
+        error_deg=_number(head, "perr"),
         branch=head.fields.get("branch", "lg"),
         reason=head.fields.get("reason", "requested"),
         model_residuals=residuals,
@@ -198,6 +220,7 @@ def fit_from_event(board: Board, event: Line, requested: str) -> BoardFit:
         field=done.field,
         residual_rms=done.residual_rms,
         coverage=done.coverage,
+        error_deg=done.error_deg or 0.0,
         # `! cal done` does not carry the branch and the reason (docs/CLI.md)
         branch="unknown",
         reason="requested" if requested != "auto" else "unknown",
@@ -333,6 +356,7 @@ def result_json(
             "fs": "gauss",
             "residual_rms": "fraction of the field",
             "coverage": "fraction of direction bins (72; planar: 12 sectors)",
+            "error_deg": "degrees (predicted worst-direction error)",
         },
     }
 
@@ -357,6 +381,7 @@ def summary(fit: BoardFit, verdict: Verdict | None, noise_bias: bool = False) ->
         f"  A_inv = {rows}  (1 / count)",
         f"  residual_rms = {100 * r.residual_rms:.3f} % of the field",
         f"  coverage     = {100 * r.coverage:.1f} % of the direction bins",
+        f"  predicted error = {r.error_deg:.2f} degrees in the worst direction",
     ]
     if verdict is not None:
         why = "; ".join(verdict.reasons)
@@ -506,7 +531,8 @@ def calibrate(args: argparse.Namespace, board: Board, console: Console) -> Outco
     finally:
         if progress_off:
             board.command("config progress 0")
-    verdict = judge(fit.result.residual_rms, fit.result.coverage, fit.field_ut) if fit.ok else None
+    r = fit.result
+    verdict = judge(r.residual_rms, r.coverage, fit.field_ut, r.error_deg) if fit.ok else None
     if fit.ok and verdict is not None:
         console.note(one_line(fit, verdict))  # before the save question; the summary goes to stdout
     why_not = save_choice(args, console, fit, stored)

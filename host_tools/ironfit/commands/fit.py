@@ -227,6 +227,7 @@ def summary(result: FitResult, scale: float, noise_bias: bool = False) -> str:
         f"  A_inv = {rows}  (1 / ({unit}))",
         f"  residual_rms = {100 * result.residual_rms:.3f} % of the field",
         f"  coverage     = {100 * result.coverage:.1f} % of the direction bins",
+        f"  predicted error = {result.error_deg:.2f} degrees in the worst direction",
     ]
     if result.model_residuals:
         parts = ", ".join(f"{m} {100 * r:.3f} %" for m, r in result.model_residuals.items())
