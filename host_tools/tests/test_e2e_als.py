@@ -27,8 +27,9 @@ from test_e2e_support import (
     synthetic,
 )
 
-from ironfit import als, reference, simulator
+from ironfit import als, metrics, prediction, reference, simulator
 from ironfit.commands.verify import AGREEMENT
+from ironfit.coverage import BOARD_COVERAGE_MIN
 
 FIT_ALS = {"uno": False, "mega": True, "uno-als": True}  # image -> its fits remove the bias
 each_firmware = pytest.mark.parametrize(
@@ -142,3 +143,42 @@ def test_the_uno_als_image_has_no_motioncal_mode(board):
         reply = sb.board.command("stream motioncal")
         assert not reply.ok and reply.code == "bad_args"
         assert sb.board.command("stream raw").ok  # the other streams as before
+
+
+@each_firmware
+def test_a_partial_sweep_at_low_noise_is_used_where_the_bias_is_removed(board, cli, tmp_path):
+    """`ironfit calibrate` of the board tilted at most 30 degrees at 0.1 % noise (the suite's
+    band+noise0.1%): the board's coverage is about a third. With the noise-bias correction
+    the predicted error is small enough, and the fit is used; without it the plain fit's
+    bias is not in the prediction, so the board refuses and says which way to turn."""
+    rec = synthetic(tmp_path, n=900, seed=3, noise=0.001, coverage="band")
+    run = cli("calibrate", "--port", f"sim:{rec.path}", "--samples", "600", "--json",
+              env=cli_env(board))
+    d = run.json()
+    if FIT_ALS[board]:
+        assert run.code == 0, run.out + run.err
+        assert d["coverage"] < BOARD_COVERAGE_MIN
+        assert 0.0 < d["error_deg"] < prediction.BOARD_ERROR_PARTIAL_DEG
+        err = metrics.worst_direction_error_deg(np.array(d["A_inv"]), np.array(d["b"]),
+                                                rec.data.truth.a, rec.data.truth.b)
+        assert err < 1.0  # and the fit is good
+    else:
+        assert run.code == 1, run.out + run.err
+        assert d["status"] == "invalid_cal" and "turn the board" in d["message"], d
+
+
+@each_firmware
+def test_a_fit_predicted_three_degrees_off_is_refused(board, cli, tmp_path):
+    """The whole sphere, but 20 % noise on 150 samples fitted with `full`: every firmware
+    refuses the fit (`invalid_cal uncertain`) and keeps the calibration it had. (`auto`
+    takes the sphere there, whose 4 parameters the same samples fix to 1.5 degrees.)"""
+    rec = synthetic(tmp_path, n=400, seed=4, noise=0.2)
+    port = f"sim:{rec.path}"
+    run = cli("calibrate", "--port", port, "--model", "full", "--samples", "150", "--json",
+              env=cli_env(board))
+    assert run.code == 1, run.out + run.err
+    d = run.json()
+    assert d["status"] == "invalid_cal", d
+    assert "predicted error" in d["message"] and "collect more" in d["message"], d["message"]
+    info = cli("info", "--port", port, "--json", env=cli_env(board)).json()
+    assert info["cal_active"]["model"] == "identity"
