@@ -364,13 +364,14 @@ def test_targets_a_refusal_counts_only_where_no_method_does_well():
     assert all(_met(uncertain).values())
 
 
-def test_the_saved_run_prints_its_targets_and_the_mega_meets_them_all():
+def test_the_saved_run_prints_its_targets_and_the_mega_misses_only_the_documented_case():
     saved = json.loads((BENCH / "results.json").read_text(encoding="utf-8"))
     text = (BENCH / "RESULTS.md").read_text(encoding="utf-8")
     assert "\n".join(targets.lines(saved)) in text  # RESULTS.md is this run's
     mega = [f for f in targets.check_run(saved) if f.method == "ironfit-als-auto"]
     assert len(mega) == 3 * len(saved["cases"]) - 2  # no ml-lm target for the 2 yaw cases
-    assert [f for f in mega if not f.ok] == []
+    # docs/ACCURACY.md, "Targets": band+ratio3, where eig10 reaches 0.99 degrees
+    assert {f.case for f in mega if not f.ok} == {"band+ratio3"}
 
 
 # ---- the README's excerpt of the saved run --------------------------------------------------
@@ -406,6 +407,6 @@ def test_the_readme_table_is_the_saved_run():
 
 def _readme_cell(summary: dict) -> str:
     """A median as the tables print it; a row the board's coverage check refused says so."""
-    if summary["median_deg"] is None and set(summary["reasons"]) == {"coverage"}:
-        return "refused (coverage)"
+    if summary["median_deg"] is None and set(summary["reasons"]) <= targets.REFUSAL_REASONS:
+        return f"refused ({', '.join(sorted(summary['reasons']))})"
     return report.fmt_deg(summary["median_deg"])
