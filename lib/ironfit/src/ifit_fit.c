@@ -154,12 +154,10 @@ IFIT_NOINLINE static ifit_status solve_quadric(const ifit_wmom *w, const ifit_re
 #else
   *unexplained = 1.0f - r->delta * v1_norm2;
 #endif
-#if IFIT_ALS
-  /* the running estimate and auto's models that cannot win skip it: with
-   * the noise bound, auto has few cycles left to its 4 M */
-  if (cd->error_wanted)
-#endif
-  {
+  /* the running estimate skips it (its stack is the deepest), and so do
+   * auto's models that cannot win (with the noise bound, auto has few
+   * cycles left to its 4 M) */
+  if (cd->error_wanted) {
     out->error_deg = ifit_error_deg(r, work, *unexplained, cd->n);
   }
   return ifit_quadric_eig(work->quad.v, model == IFIT_MODEL_PLANAR ? 2 : 3, &work->quad);
@@ -259,13 +257,9 @@ IFIT_NOINLINE static ifit_status fit_auto(ifit_centred *cd, ifit_result *out) {
   const uint16_t n = cd->n;
   ifit_model best = 0;
   float best_rms2 = 0.0f;
-#if IFIT_ALS
   const uint8_t wanted = cd->error_wanted;
-#endif
   for (ifit_model m = IFIT_MODEL_SPHERE; m <= IFIT_MODEL_FULL; m++) {
-#if IFIT_ALS
     cd->error_wanted = wanted && m == IFIT_MODEL_FULL;  /* full may win; the others are solved again */
-#endif
     if (fit_model(cd, shape3, m, IFIT_REASON_BIC, out) == IFIT_OK) {
       const float rms = out->residual_rms;
       out->model_residual[m - 1] = rms;
@@ -278,9 +272,7 @@ IFIT_NOINLINE static ifit_status fit_auto(ifit_centred *cd, ifit_result *out) {
     }
   }
   if (best && best != IFIT_MODEL_FULL) {
-#if IFIT_ALS
     cd->error_wanted = wanted;
-#endif
     (void)fit_model(cd, shape3, best, IFIT_REASON_BIC, out);
   }
   return out->status;
@@ -328,12 +320,9 @@ IFIT_NOINLINE float ifit_noise_bound(ifit_centred *cd) {
 typedef char ifit_work_fits[sizeof(ifit_centred) <= IFIT_FIT_WORK_BYTES ? 1 : -1];
 
 /* ifit_fit_work; `final`: a calibration, not the running estimate, so with
- * (IFIT_ALS) the noise-bias correction. */
+ * the predicted error and (IFIT_ALS) the noise-bias correction. */
 static ifit_status fit_work(const ifit_moments *m, ifit_model model, ifit_result *out, void *work,
                             uint8_t final) {
-#if !IFIT_ALS
-  (void)final;
-#endif
   if (out == NULL) {
     return IFIT_E_BAD_ARG;
   }
@@ -354,9 +343,9 @@ static ifit_status fit_work(const ifit_moments *m, ifit_model model, ifit_result
       if (m->n >= 2u * params(IFIT_MODEL_SPHERE)) {
         ifit_centred *cd = (ifit_centred *)work;
         ifit_mom_centre(m, cd);
+        cd->error_wanted = final;
 #if IFIT_ALS
         cd->noise_est = 0.0f;  /* the running estimate's, and planar's: uncorrected */
-        cd->error_wanted = final;
         if (final && model != IFIT_MODEL_PLANAR) {
           cd->noise_est = ifit_noise_bound(cd);
           /* the bound moved the moments: exactly raw again for the checks,

@@ -47,8 +47,8 @@ typedef struct {
   float    noise_var;           /* per-axis noise variance mu is corrected for now, input
                                    units^2 (ifit_denoise) */
   float    noise_est;           /* the one the 3-D models' solves remove */
-  uint8_t  error_wanted;        /* the solve predicts its error (error_deg) */
 #endif
+  uint8_t  error_wanted;        /* the solve predicts its error (error_deg) */
   uint16_t n;                   /* samples */
   int16_t  c[3];                /* centre, round(S_i / n), ties away from zero, counts */
   float    mu[IFIT_MOM_COUNT];  /* mean of (x-cx)^a (y-cy)^b (z-cz)^c, input units^(a+b+c) */
