@@ -22,11 +22,8 @@
 /* Float indices in the packet (after the two magic bytes). */
 #define PK_V     6   /* magnetometer offsets x, y, z, uT */
 #define PK_B     9   /* field, uT */
-#define PK_COUNT 16
 typedef char ifit_dev_check_mc_buf[sizeof(((ifit_device *)0)->mc_buf) == IFIT_DEV_MC_PACKET ? 1 : -1];
 
-/* uT per count at full scale fs gauss (1 mgauss = 0.1 uT). */
-static float ut_per_count(uint8_t fs) { return ifit_rec_mgauss_per_count(fs) * 0.1f; }
 
 /* CRC-16/MODBUS (reflected 0xA001, from 0xFFFF): 0 over a whole good packet. */
 static uint16_t crc16(const uint8_t *p, uint8_t n) {
@@ -40,10 +37,8 @@ static uint16_t crc16(const uint8_t *p, uint8_t n) {
   return crc;
 }
 
-static void crlf(const ifit_device *dev) {
-  ifit_dev_ch(dev, '\r');  /* MotionCal ends a line at CR */
-  ifit_dev_ch(dev, '\n');
-}
+/* MotionCal ends a line at CR: its lines end in CR LF, in their formats. */
+#define CRLF "\r\n"
 
 /* round(count * num / den), ties away from zero, within int16. */
 IFIT_AFTER_FP static IFIT_NOINLINE int16_t scaled(int16_t count, uint16_t num, uint16_t den) {
@@ -65,15 +60,12 @@ void ifit_dev_mc_line(const ifit_device *dev, const int16_t mag[3], const int16_
     const int16_t count = acc ? accel[i] : i >= 6u ? mag[i - 6u] : 0;  /* no gyroscope */
     v[i] = scaled(count, acc ? anum : mnum, acc ? 4u : 1000u);
   }
-  ifit_dev_print(dev, IFIT_P("Raw:" F_I16 "\x00," F_I16 "\x02," F_I16 "\x04," F_I16 "\x06," F_I16
-                             "\x08," F_I16 "\x0A," F_I16 "\x0C," F_I16 "\x0E," F_I16 "\x10"),
-                 v);
-  crlf(dev);
+  ifit_dev_print(dev, IFIT_P("Raw:" F_I16 AT0 F_LIST8 F_I16 "\x02" CRLF), v);
 }
 
 void ifit_dev_mc_echo(const ifit_device *dev) {
   const ifit_record *c = &dev->cal;
-  const float u = ut_per_count(c->full_scale_gauss);
+  const float u = ifit_dev_ut_per_count(c->full_scale_gauss);
   /* V = u b and B = u field (b and field are adjacent), W = field A_inv. */
   const float *bf = (const float *)(const void *)((const uint8_t *)c + offsetof(ifit_record, b));
   float v[13];
@@ -82,13 +74,9 @@ void ifit_dev_mc_echo(const ifit_device *dev) {
   }
   /* Cal1: six zeros (no accelerometer and gyroscope offsets: any text with
    * a point reads as 0 to MotionCal), V, B */
-  ifit_dev_print(dev, IFIT_P("Cal1:0.0,0.0,0.0,0.0,0.0,0.0," F_FIX4 "\x00,"
-                             F_FIX4 "\x04," F_FIX4 "\x08," F_FIX4 "\x0C"), v);
-  crlf(dev);
-  ifit_dev_print(dev, IFIT_P("Cal2:" F_FIX4 "\x10," F_FIX4 "\x14," F_FIX4 "\x18," F_FIX4 "\x1C,"
-                             F_FIX4 "\x20," F_FIX4 "\x24," F_FIX4 "\x28," F_FIX4 "\x2C," F_FIX4 "\x30"),
-                 v);
-  crlf(dev);
+  ifit_dev_print(dev, IFIT_P("Cal1:0.0,0.0,0.0,0.0,0.0,0.0," F_FIX4 "\x00," F_FIX4 "\x04,"
+                             F_FIX4 "\x08," F_FIX4 "\x0C" CRLF), v);
+  ifit_dev_print(dev, IFIT_P("Cal2:" F_FIX4 "\x10" F_LIST8 F_FIX4 "\x14" CRLF), v);
 }
 typedef char ifit_dev_check_mc_field[offsetof(ifit_record, field) ==
                                              offsetof(ifit_record, b) + 3u * sizeof(float) ? 1 : -1];
@@ -96,38 +84,45 @@ typedef char ifit_dev_check_mc_field[offsetof(ifit_record, field) ==
 /* A packet whose CRC is good: converted at the current full scale,
  * validated like `cal set`, then used, stored and echoed. */
 static void accept(ifit_device *dev) {
-  float f[PK_COUNT];
-  memcpy(f, dev->mc_buf + 2, sizeof f);  /* little-endian float32, as the MCU's */
+  /* The packet's floats are read where they lie (little-endian float32, as
+   * the MCU's): no copy of them on the stack. */
+  const uint8_t *f = dev->mc_buf + 2;
   /* A_inv = W / field (W row-major from its diagonal f[10..12] and upper
    * half xy, xz, yz f[13..15]), then b = V / u: 12 floats in a row. */
   static const uint8_t FROM[12] IFIT_FLASH = {10, 13, 14, 13, 11, 15, 14, 15, 12, 6, 7, 8};
   ifit_record rec;
   memset(&rec, 0, sizeof rec);  /* n, residual and coverage: MotionCal sends none */
   const uint8_t fs = dev->set.mag_fs;
-  const float u = ut_per_count(fs);
-  rec.field = f[PK_B] / u;
+  const float u = ifit_dev_ut_per_count(fs);
+  float x;
+  memcpy(&x, f + 4u * PK_B, sizeof x);
+  rec.field = x / u;
   float *out = (float *)(void *)((uint8_t *)&rec + offsetof(ifit_record, a_inv));
   for (uint8_t i = 0; i < 12; i++) {
-    out[i] = f[ifit_flash_u8(&FROM[i])] / (i < 9u ? rec.field : u);
+    memcpy(&x, f + 4u * ifit_flash_u8(&FROM[i]), sizeof x);
+    out[i] = x / (i < 9u ? rec.field : u);
   }
   rec.model = IFIT_MODEL_FULL;
   rec.source = IFIT_REC_SRC_MOTIONCAL;
   rec.full_scale_gauss = fs;
   const uint8_t st = ifit_rec_validate(&rec);
   if (st != IFIT_REC_OK) {
-    ifit_dev_print(dev, IFIT_P("! motioncal invalid_cal " F_NAME AT0 N_RECST F_MSG(AT0 N_RECMSG)), &st);
-    crlf(dev);  /* as MotionCal's lines: a reader that splits at CR sees it apart */
-    return;     /* the calibration in use stays */
+    /* CR LF as MotionCal's lines: a reader that splits at CR sees it apart */
+    ifit_dev_print(dev, IFIT_P("! motioncal invalid_cal " F_NAME AT0 N_RECST F_MSG(AT0 N_RECMSG) CRLF),
+                   &st);
+    return;  /* the calibration in use stays */
   }
   const uint8_t saved = ifit_dev_save_verified(dev, &rec) == 0u;
   ifit_dev_use_cal(dev, &rec, saved);
   ifit_dev_print(dev, IFIT_P("! motioncal"), NULL);
   ifit_dev_cal_fields(dev, &dev->cal, saved);
-  crlf(dev);
+  ifit_dev_print(dev, IFIT_P(CRLF), NULL);
   ifit_dev_mc_echo(dev);
 }
 
-IFIT_AFTER_FP uint8_t ifit_dev_mc_byte(ifit_device *dev, uint8_t c) {
+/* Not after libm (IFIT_AFTER_FP): with the noise-bias correction built in,
+ * that window is full, and this leaves it to the stream's float calls. */
+uint8_t ifit_dev_mc_byte(ifit_device *dev, uint8_t c) {
   uint8_t n = dev->mc_len, out = IFIT_DEV_MC_TAKEN;
   if (n == 1u && c != MAGIC1) {
     n = 0;  /* a lone 117 was text after all */

@@ -104,21 +104,21 @@ uint8_t ifit_dev_lookup(const char *word, uint8_t first, uint8_t count) {
 
 void ifit_dev_ch(const ifit_device *dev, char c) { dev->io->write(dev->io->ctx, &c, 1); }
 
-static void put_flash(const ifit_device *dev, const char *s) {
-  for (char c; (c = (char)ifit_flash_u8(s)) != '\0'; s++) {
+/* A NUL-terminated string from flash (in_flash 1) or RAM: one loop for both. */
+static void put(const ifit_device *dev, const char *s, uint8_t in_flash) {
+  for (char c; (c = in_flash ? (char)ifit_flash_u8(s) : *s) != '\0'; s++) {
     ifit_dev_ch(dev, c);
-  }
-}
-
-static void put_ram(const ifit_device *dev, const char *s) {
-  while (*s != '\0') {
-    ifit_dev_ch(dev, *s++);
   }
 }
 
 uint8_t ifit_dev_room(const ifit_device *dev) {
   const ifit_dev_io *io = dev->io;
   return io->tx_free == NULL || io->tx_free(io->ctx) >= IFIT_DEV_DROP_LINE;
+}
+
+/* After libm (IFIT_AFTER_FP): rcalls to the multiply and the sensitivity. */
+IFIT_AFTER_FP IFIT_NOINLINE float ifit_dev_ut_per_count(uint8_t fs) {
+  return ifit_rec_mgauss_per_count(fs) * 0.1f;  /* 1 mgauss = 0.1 uT */
 }
 
 /* Field `code` of the value at b + off (b: the format's base). */
@@ -136,11 +136,15 @@ static void field(const ifit_device *dev, uint8_t code, const uint8_t *b, uint8_
       ifit_dev_ch(dev, ' ');
     }
 #endif
-    put_flash(dev, s);
+    put(dev, s, 1);
     return;
   }
-  if (code == F_STR[0] || code == F_BOARD[0]) {
-    put_ram(dev, code == F_BOARD[0] ? dev->io->board : (const char *)p);
+  if (code == F_BOARD[0]) {
+    put(dev, dev->io->board, 1);
+    return;
+  }
+  if (code == F_STR[0]) {
+    put(dev, (const char *)p, 0);
     return;
   }
   if (code == F_HEX[0]) {  /* 0x and two lower-case digits, into t */
@@ -150,7 +154,8 @@ static void field(const ifit_device *dev, uint8_t code, const uint8_t *b, uint8_
       t[2 + i] = (char)(n + (n < 10u ? '0' : 'a' - 10));
     }
   } else if (code == F_ODR[0] && (*p == 3u || *p == 6u || *p == 12u)) {
-    put_flash(dev, ifit_shell_nth(NAMES, NAMES_COUNT, (uint8_t)(NAMES_ODR + (*p > 3u) + (*p > 6u))));
+    put(dev, ifit_shell_nth(NAMES, NAMES_COUNT, (uint8_t)(NAMES_ODR + (*p > 3u) + (*p > 6u))),
+        1);
     return;
   } else if (code <= F_U32[0] || code == F_ODR[0]) {  /* integers, little-endian in memory */
     uint32_t u = 0;
@@ -169,7 +174,7 @@ static void field(const ifit_device *dev, uint8_t code, const uint8_t *b, uint8_
       memcpy(&f, p, sizeof f);
     }
     if (code == F_UT[0]) {  /* 1 mgauss = 0.1 uT */
-      f *= ifit_rec_mgauss_per_count(b[offsetof(ifit_record, full_scale_gauss)]) * 0.1f;
+      f *= ifit_dev_ut_per_count(b[offsetof(ifit_record, full_scale_gauss)]);
     } else if (code >= F_FIX2[0]) {
       decimals = (uint8_t)(code - 0x10u);
     }
@@ -181,7 +186,7 @@ static void field(const ifit_device *dev, uint8_t code, const uint8_t *b, uint8_
       (void)ifit_text_fixed(t, f, decimals);
     }
   }
-  put_ram(dev, t);
+  put(dev, t, 0);
 }
 
 /* Sub-formats (F_SUB), by index. */
@@ -197,14 +202,14 @@ void ifit_dev_print(const ifit_device *dev, const char *fmt, const void *base) {
   const uint8_t *b = (const uint8_t *)base;
   uint8_t reps = 1, skip = 0;  /* skip: how many F_IF levels are being skipped */
   for (uint8_t code; (code = ifit_flash_u8(fmt++)) != 0u;) {
-    if (code >= 0x20u || code == '\n') {
+    if (code >= 0x20u || code == '\n' || code == '\r') {
       if (!skip) {
         ifit_dev_ch(dev, (char)code);
       }
       continue;
     }
-    if (code == F_REP3[0]) {
-      reps = 3;
+    if (code == F_REP3[0] || code == F_LIST8[0]) {
+      reps = code == F_LIST8[0] ? 8u : 3u;
       continue;
     }
     if (code == F_FI[0]) {
@@ -219,7 +224,7 @@ void ifit_dev_print(const ifit_device *dev, const char *fmt, const void *base) {
     const uint8_t list = code == F_NAME[0] ? ifit_flash_u8(fmt++) : 0u;
     for (uint8_t i = 0; i < reps && !skip; i++) {
       if (reps > 1u) {
-        ifit_dev_ch(dev, ' ');
+        ifit_dev_ch(dev, reps == 8u ? ',' : ' ');  /* F_LIST8's, F_REP3's */
       }
       if (code == F_SUB[0]) {
         ifit_dev_print(dev, ifit_flash_str(&SUBS[off]), base);

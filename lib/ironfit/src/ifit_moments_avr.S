@@ -7,13 +7,18 @@
  * bit for bit, as the portable C in ifit_moments.c (test/avr_moments runs
  * both in simavr and compares them); it exists because avr-gcc turns 64- and
  * 96-bit arithmetic into library calls that cost about 15,000 cycles a
- * sample, almost four times this routine (about 4,000).
+ * sample, two and a half times this routine (about 6,100).
  *
  * Method: sign-magnitude. |x|,|y|,|z| (16 bit) and the six degree-2
- * magnitudes |q| (<= 2^30) are kept in a stack frame with their signs; every
- * higher monomial is |q|*|v| or |q|*|q| by the hardware 8x8 multiplier
- * (product scanning into P0..P7), then added to or subtracted from its
- * little-endian two's complement accumulator. The accumulators are walked in
+ * magnitudes |q| (<= 2^30) are kept in a stack frame with their signs, all
+ * as 4-byte magnitudes; every monomial of degree 2 to 4 is one 4 x 4 byte
+ * product of two of them by the hardware 8x8 multiplier (product scanning
+ * into P0..P7), then added to or subtracted from its little-endian two's
+ * complement accumulator. One product routine and one accumulate serve
+ * every degree, and the terms of each degree are one loop over rows (the
+ * zero high bytes of the smaller factors and the loops cost about 1,650
+ * cycles a sample, and save 410 bytes of flash against a routine per
+ * degree and a call per term). The accumulators are walked in
  * struct order with Z, so the layout of ifit_moments (n at 0, s1[3] int32 at
  * 4, s2[6] int64 at 16, s3[10] int64 at 64, s4[15] 96-bit at 144) is part of
  * this contract; ifit_moments.c checks the offsets at compile time.
@@ -30,7 +35,7 @@
 #define P6 r8
 #define P7 r9
 #define ZERO r10
-#define SG r11          /* 0: add the product, else subtract it */
+#define SG r11          /* 0: add the product, 0xFF: subtract it (its sign extension) */
 #define SA r12          /* sign of the first factor, kept across calls */
 #define OFFA r16        /* frame offsets of the two factors */
 #define OFFB r17
@@ -43,25 +48,32 @@
 #define B2 r24
 #define B3 r25
 
-/* Frame (Y-relative; the first byte is Y+1). Records are sign byte (0/1)
- * then the magnitude, little-endian. */
+/* Frame (Y-relative; the first byte is Y+1). A record is a sign byte (0 or
+ * 0xFF), the magnitude in 4 bytes little-endian (a coordinate's top two are
+ * 0), so every monomial is one 4 x 4 byte product of two records, and the offsets
+ * of the partners the record's row of terms starts at: REC_S for degrees 2
+ * and 3 (the coordinates from the record's last factor on: a coordinate's
+ * own offset), REC_T for degree 4 (the q records from the first with that
+ * factor on). Each degree's terms are then, in canonical order, the pairs
+ * (L, R) for L in its first factors and R from L's start to the last. */
+#define RS 7            /* bytes a record */
+#define REC_S 5
+#define REC_T 6
 #define FR_X 1
-#define FR_Y 4
-#define FR_Z 7
-#define FR_Q0 10        /* xx, xy, xz, yy, yz, zz: 5 bytes each */
-#define FR_Q1 15
-#define FR_Q2 20
-#define FR_Q3 25
-#define FR_Q4 30
-#define FR_Q5 35
-#define FRAME 39
+#define FR_Y (FR_X + RS)
+#define FR_Z (FR_X + 2 * RS)
+#define FR_Q0 (FR_X + 3 * RS)  /* xx, xy, xz, yy, yz, zz */
+#define FR_Q3 (FR_Q0 + 3 * RS)
+#define FR_Q5 (FR_Q0 + 5 * RS)
+#define FRAME (FR_Q5 + RS - 1)
+#define QAT r14         /* frame offset of the next q record (degree 2) */
 
 
 /* s1 accumulator at Z (int32) += sign-extended int16 lo:hi; Z += 4 */
 .macro ACC_S16 lo, hi
-  mov OFFA, \hi
-  lsl OFFA
-  sbc OFFA, OFFA
+  mov r26, \hi
+  lsl r26
+  sbc r26, r26
   ld r0, Z
   add r0, \lo
   st Z+, r0
@@ -69,84 +81,40 @@
   adc r0, \hi
   st Z+, r0
   ld r0, Z
-  adc r0, OFFA
+  adc r0, r26
   st Z+, r0
   ld r0, Z
-  adc r0, OFFA
+  adc r0, r26
   st Z+, r0
 .endm
 
-/* Z[0..ntotal) += P0..P(nlow-1) (SG == 0) or -= (SG != 0), Z += ntotal.
- * A subtraction adds the ones' complement with a carry in: the low bytes
- * then get acc - P, and a carry out means no borrow. So both signs share one
- * add chain, and the high bytes are touched only when the carry says so (a
- * carry when adding, no carry when subtracting), which is rare: most
- * samples skip them. COM sets the carry, so it is the carry in. */
-.macro ACC_LAZY nlow, ntotal
-  movw r26, r30                        /* X: the end of the accumulator */
-  adiw r26, \ntotal
-  clc
-  tst SG
-  breq 1f
-  .irp i, 2, 3, 4, 5, 6, 7, 8, 9       /* P0..P7 are r2..r9 */
-  com r\i
-  .endr
+/* X = Y + \off (frame address of a record) */
+.macro FRAME_PTR off
+  movw r26, r28
+  add r26, \off
+  adc r27, ZERO
+.endm
+
+/* One degree's terms: for OFFA = first..last left records, OFFB from the
+ * record's start (byte \field) to \rlast: term_a (which loads both factors)
+ * for the first of a row, term_b (the same first factor) for the rest. */
+.macro ROWS first, last, field, rlast, term_a, term_b
+  ldi OFFA, \first
 1:
-  .irp i, 2, 3, 4, 5, 6, 7, 8, 9
-  .if (\i - 2) < \nlow
-  ld r0, Z
-  adc r0, r\i
-  st Z+, r0
-  .endif
-  .endr
-  brcs 2f
-  tst SG                               /* no carry: a borrow if subtracting */
-  breq 7f
-  rcall prop_dec
-  rjmp 7f
+  FRAME_PTR OFFA
+  adiw r26, \field
+  ld OFFB, X
+  rcall \term_a
 2:
-  tst SG                               /* carry: a carry if adding */
-  brne 7f
-  rcall prop_inc
-7:
-  movw r30, r26
-.endm
-
-/* q record at \ok = |v_i| * |v_j| with sign s_i ^ s_j (qprod, below),
- * accumulated into s2 at Z */
-.macro Q_PRODUCT oi, oj, ok
-  ldi OFFA, \oi
-  ldi OFFB, \oj
-  ldi A2, \ok
-  rcall qprod
-.endm
-
-.macro MOM3 oq, ov
-  ldi OFFA, \oq
-  ldi OFFB, \ov
-  rcall mom3
-.endm
-
-.macro MOM4 oa, ob
-  ldi OFFA, \oa
-  ldi OFFB, \ob
-  rcall mom4
-.endm
-
-/* same first factor as the previous MOM4: it is still in A0..A3, SA */
-.macro MOM4SQ oa
-  ldi OFFA, \oa
-  rcall mom4sq
-.endm
-
-.macro MOM4B ob
-  ldi OFFB, \ob
-  rcall mom4b
-.endm
-
-.macro MOM3B ov
-  ldi OFFB, \ov
-  rcall mom3b
+  subi OFFB, -RS
+  cpi OFFB, \rlast + 1
+  brsh 3f
+  rcall \term_b
+  rjmp 2b
+3:
+  subi OFFA, -RS
+  cpi OFFA, \last + 1
+  brlo 1b
 .endm
 
 /* one partial product a*b into the 3-byte window (w0, w1, w2) */
@@ -173,7 +141,7 @@ ifit_mom_accumulate:
   clr ZERO
 
   /* n += 1 (16 bit), then degree 1 from the signed arguments
-     (x r23:r22, y r21:r20, z r19:r18) */
+     (x r23:r22, y r21:r20, z r19:r18) with each one's degree-4 start */
   movw r30, r24
   ld r26, Z
   ldd r27, Z+1
@@ -183,51 +151,25 @@ ifit_mom_accumulate:
   adiw r30, 4
   movw r24, r22
   ldi OFFB, FR_X
+  ldi OFFA, FR_Q0       /* xx .. */
   rcall take16
   movw r24, r20
   ldi OFFB, FR_Y
+  ldi OFFA, FR_Q3       /* yy .. */
   rcall take16
   movw r24, r18
   ldi OFFB, FR_Z
+  ldi OFFA, FR_Q5       /* zz */
   rcall take16
 
-  /* degree 2: xx xy xz yy yz zz, stored for the higher degrees and
-     accumulated into s2 while still in registers */
-  Q_PRODUCT FR_X, FR_X, FR_Q0
-  Q_PRODUCT FR_X, FR_Y, FR_Q1
-  Q_PRODUCT FR_X, FR_Z, FR_Q2
-  Q_PRODUCT FR_Y, FR_Y, FR_Q3
-  Q_PRODUCT FR_Y, FR_Z, FR_Q4
-  Q_PRODUCT FR_Z, FR_Z, FR_Q5
-
+  /* degree 2: xx xy xz yy yz zz, stored as the q records */
+  ldi OFFA, FR_Q0
+  mov QAT, OFFA
+  ROWS FR_X, FR_Z, REC_S, FR_Z, qterm, qterm_b
   /* degree 3: xxx xxy xxz xyy xyz xzz yyy yyz yzz zzz */
-  MOM3 FR_Q0, FR_X
-  MOM3B FR_Y
-  MOM3B FR_Z
-  MOM3 FR_Q1, FR_Y
-  MOM3B FR_Z
-  MOM3 FR_Q2, FR_Z
-  MOM3 FR_Q3, FR_Y
-  MOM3B FR_Z
-  MOM3 FR_Q4, FR_Z
-  MOM3 FR_Q5, FR_Z
-
-  /* degree 4, canonical order xxxx .. zzzz as products of degree-2 terms */
-  MOM4SQ FR_Q0
-  MOM4B FR_Q1
-  MOM4B FR_Q2
-  MOM4B FR_Q3
-  MOM4B FR_Q4
-  MOM4B FR_Q5
-  MOM4 FR_Q1, FR_Q3
-  MOM4B FR_Q4
-  MOM4B FR_Q5
-  MOM4 FR_Q2, FR_Q5
-  MOM4SQ FR_Q3
-  MOM4B FR_Q4
-  MOM4B FR_Q5
-  MOM4 FR_Q4, FR_Q5
-  MOM4SQ FR_Q5
+  ROWS FR_Q0, FR_Q5, REC_S, FR_Z, term8, term8_b
+  /* degree 4: xxxx .. zzzz as products of degree-2 terms */
+  ROWS FR_Q0, FR_Q5, REC_T, FR_Q5, term12, term12_b
 
   /* the shared epilogue: frees the frame, restores r2..r17, r28, r29, returns */
   clr r1
@@ -236,114 +178,117 @@ ifit_mom_accumulate:
   jmp __epilogue_restores__
   .size ifit_mom_accumulate, .-ifit_mom_accumulate
 
-/* X = Y + \off (frame address of a record) */
-.macro FRAME_PTR off
-  movw r26, r28
-  add r26, \off
-  adc r27, ZERO
-.endm
-
 /* degree 1: the coordinate in r25:r24 into the int32 accumulator at Z
- * (Z += 4), then its record (sign, |v|) at frame offset OFFB */
+ * (Z += 4), then its record at frame offset OFFB, with OFFA its REC_T */
 take16:
   ACC_S16 r24, r25
   FRAME_PTR OFFB
-  clr OFFA
+  clr r0
   tst r25
   brpl 1f
   com r25
   neg r24
   sbci r25, 0xFF
-  inc OFFA
+  dec r0
 1:
-  st X+, OFFA
+  st X+, r0
   st X+, r24
-  st X, r25
+  st X+, r25
+  st X+, ZERO
+  st X+, ZERO
+  st X+, OFFB
+  st X, OFFA
   ret
 
-/* degree 2: |v| at frame offset OFFA times |v| at OFFB (16 x 16 bits),
- * stored as the q record at frame offset A2 and added to the int64
- * accumulator at Z (falls through into acc_q) */
-qprod:
-  FRAME_PTR OFFA
-  ld SA, X+
-  ld A0, X+
-  ld A1, X
-  FRAME_PTR OFFB
-  ld SG, X+
-  eor SG, SA
-  ld B0, X+
-  ld B1, X
-  mul A0, B0
-  movw P0, r0
-  clr P2
-  clr P3
-  mul A0, B1
-  add P1, r0
-  adc P2, r1
-  adc P3, ZERO
-  mul A1, B0
-  add P1, r0
-  adc P2, r1
-  adc P3, ZERO
-  mul A1, B1
-  add P2, r0
-  adc P3, r1
-  FRAME_PTR A2
+/* The terms: the product, then the accumulate with the accumulator's width
+ * in r26. A q record (qterm) gets the sign and the low 4 bytes of its
+ * product (the rest is 0), and its starts from its last factor OFFB's. */
+qterm:
+  rcall mula
+  rjmp 1f
+qterm_b:
+  rcall mulb
+1:
+  adiw r26, REC_T - 4    /* mulb left X at the last factor's byte 4 */
+  ld r0, X
+  FRAME_PTR QAT
   st X+, SG
   st X+, P0
   st X+, P1
   st X+, P2
-  st X, P3
-/* degree 2: the product in P0..P3 into the int64 accumulator at Z (as a
- * 6-byte product, so degrees 2 and 3 share one accumulate) */
-acc_q:
-  clr P4
-  clr P5
-  rjmp acc6_8
-
-/* degree 3: |q| (4 bytes) * |v| (2 bytes) into the int64 accumulator at Z */
-mom3:
-  FRAME_PTR OFFA
-  ld SA, X+
-  ld A0, X+
-  ld A1, X+
-  ld A2, X+
-  ld A3, X
-mom3b:
-  FRAME_PTR OFFB
-  ld SG, X+
-  eor SG, SA
-  ld B0, X+
-  ld B1, X
-  mul A0, B0
-  movw P0, r0
-  clr P2
-  clr P3
-  clr P4
-  clr P5
-  PART A0, B1, P1, P2, P3
-  PART A1, B0, P1, P2, P3
-  PART A1, B1, P2, P3, P4
-  PART A2, B0, P2, P3, P4
-  PART A2, B1, P3, P4, P5
-  PART A3, B0, P3, P4, P5
-  mul A3, B1
-  add P4, r0
-  adc P5, r1
-acc6_8:
-  ACC_LAZY 6, 8
+  st X+, P3
+  st X+, OFFB
+  st X, r0
+  ldi r26, RS
+  add QAT, r26
+  rjmp acc8
+term12:
+  rcall mula
+  rjmp acc12
+term12_b:
+  rcall mulb
+acc12:
+  ldi r26, 12
+  rjmp acc
+term8_b:
+  rcall mulb
+  rjmp acc8
+term8:
+  rcall mula
+acc8:
+  ldi r26, 8
+/* Z[0..r26) += P0..P7 (SG == 0) or -= (SG != 0), Z += r26 (8 or 12).
+ * A subtraction adds the ones' complement with a carry in: the low bytes
+ * then get acc - P, and a carry out means no borrow. So both signs share one
+ * add chain, and the high bytes are touched only when the carry says so (a
+ * carry when adding, no carry when subtracting), which is rare: most
+ * samples skip them; then they get the product's sign extension (SG) and
+ * the carry. COM sets the carry, so it is the carry in. */
+acc:
+  add r26, r30           /* X: the end of the accumulator */
+  mov r27, r31
+  adc r27, ZERO
+  clc
+  tst SG
+  breq 1f
+  .irp i, 2, 3, 4, 5, 6, 7, 8, 9       /* P0..P7 are r2..r9 */
+  com r\i
+  .endr
+1:
+  .irp i, 2, 3, 4, 5, 6, 7, 8, 9
+  ld r0, Z
+  adc r0, r\i
+  st Z+, r0
+  .endr
+  brcs 2f                /* TST and branches keep the carry */
+  tst SG
+  brne 3f                /* no carry: a borrow if subtracting */
+4:
+  movw r30, r26
   ret
+2:
+  tst SG
+  brne 4b                /* carry: a carry if adding */
+3:                       /* CPSE keeps it too; Z and X are less than 256 apart */
+  cpse r30, r26
+  rjmp 5f
+  ret
+5:
+  ld r0, Z
+  adc r0, SG
+  st Z+, r0
+  rjmp 3b
 
-/* degree 4: |q| * |q| (4 x 4 bytes) into the 96-bit accumulator at Z */
-mom4:
+/* |record at OFFA| * |record at OFFB| (4 x 4 bytes) into P0..P7, the signs'
+ * xor into SG; mulb keeps A0..A3 and SA from the last call */
+mula:
   FRAME_PTR OFFA
   ld SA, X+
   ld A0, X+
   ld A1, X+
   ld A2, X+
   ld A3, X
-mom4b:
+mulb:
   FRAME_PTR OFFB
   ld SG, X+
   eor SG, SA
@@ -355,10 +300,8 @@ mom4b:
   movw P0, r0
   clr P2
   clr P3
-  clr P4
-  clr P5
-  clr P6
-  clr P7
+  movw P4, P2
+  movw P6, P2
   PART A0, B1, P1, P2, P3
   PART A1, B0, P1, P2, P3
   PART A0, B2, P2, P3, P4
@@ -376,78 +319,6 @@ mom4b:
   mul A3, B3
   add P6, r0
   adc P7, r1
-acc8_12:
-  ACC_LAZY 8, 12
-  ret
-
-/* degree 4, a square |q|^2: the six cross products once, doubled, plus
- * the four byte squares (which do not overlap). SG = 0: a square is >= 0. */
-mom4sq:
-  FRAME_PTR OFFA
-  ld SA, X+
-  ld A0, X+
-  ld A1, X+
-  ld A2, X+
-  ld A3, X
-  clr SG
-  clr P0
-  clr P1
-  clr P2
-  clr P3
-  clr P4
-  clr P5
-  clr P6
-  clr P7
-  PART A0, A1, P1, P2, P3
-  PART A0, A2, P2, P3, P4
-  PART A0, A3, P3, P4, P5
-  PART A1, A2, P3, P4, P5
-  PART A1, A3, P4, P5, P6
-  PART A2, A3, P5, P6, P7
-  lsl P1
-  rol P2
-  rol P3
-  rol P4
-  rol P5
-  rol P6
-  rol P7
-  mul A0, A0
-  movw r22, r0
-  mul A1, A1
-  movw r24, r0
-  mul A2, A2
-  movw r26, r0
-  mul A3, A3
-  add P0, r22
-  adc P1, r23
-  adc P2, r24
-  adc P3, r25
-  adc P4, r26
-  adc P5, r27
-  adc P6, r0
-  adc P7, r1
-  rjmp acc8_12
-
-/* carry (+1) / borrow (-1) into Z[..X), stopping when it is absorbed */
-prop_inc:
-  cp r30, r26
-  cpc r31, r27
-  breq 1f
-  ld OFFA, Z
-  inc OFFA
-  st Z+, OFFA
-  breq prop_inc
-1:
-  ret
-prop_dec:
-  cp r30, r26
-  cpc r31, r27
-  breq 1f
-  ld OFFA, Z
-  subi OFFA, 1
-  st Z+, OFFA
-  brcs prop_dec
-1:
   ret
 
 #endif /* __AVR__ && !IFIT_MOM_PORTABLE */
