@@ -46,6 +46,9 @@ error), 2 bad file or options, or no usable board.
 
 FEED_WINDOW = 2  # feed lines in flight: 2 x 23 bytes stay within an Uno's 64-byte buffer
 AGREEMENT = 1e-4  # |db| / field and ||dA||_F / ||A||_F, what the core meets against the reference
+# the predicted error: the board sends it to 0.01 degree; float32 against float64 (and for an
+# ALS board its own noise bound) moves it by well under 1%
+ERROR_AGREEMENT_REL, ERROR_AGREEMENT_DEG = 0.02, 0.006
 PROGRESS_EVERY = 50  # samples between progress updates
 
 
@@ -213,6 +216,7 @@ def check_fits(board: FitResult, ref: FitResult) -> list[Check]:
     b_limit = AGREEMENT * ref.field
     da = float(np.linalg.norm(board.a_inv - ref.a_inv))
     a_limit = AGREEMENT * float(np.linalg.norm(ref.a_inv))
+    error_limit = ERROR_AGREEMENT_REL * ref.error_deg + ERROR_AGREEMENT_DEG
     rows += [
         Check(
             "b (counts)", _vec(board.b), _vec(ref.b), f"{db:.3g}", f"{b_limit:.3g}", db <= b_limit
@@ -240,6 +244,14 @@ def check_fits(board: FitResult, ref: FitResult) -> list[Check]:
             f"{board.residual_rms - ref.residual_rms:.3g}",
             "",
             None,
+        ),
+        Check(
+            "perr (deg)",
+            f"{board.error_deg:.2f}",
+            f"{ref.error_deg:.4f}",
+            f"{board.error_deg - ref.error_deg:.3g}",
+            f"{error_limit:.3g}",
+            abs(board.error_deg - ref.error_deg) <= error_limit,
         ),
         Check(
             "coverage",
