@@ -346,7 +346,9 @@ static ifit_status fit_work(const ifit_moments *m, ifit_model model, ifit_result
         cd->error_wanted = final;
 #if IFIT_ALS
         cd->noise_est = 0.0f;  /* the running estimate's, and planar's: uncorrected */
-        if (final && model != IFIT_MODEL_PLANAR) {
+        /* auto on coplanar data solves planar, uncorrected: no bound (1.3 M cycles) */
+        if (final && model != IFIT_MODEL_PLANAR &&
+            !(is_auto && shape(cd, 3) == IFIT_E_COPLANAR)) {
           cd->noise_est = ifit_noise_bound(cd);
           /* the bound moved the moments: exactly raw again for the checks,
            * the plain fit and the corrected ones' starting point */
