@@ -97,9 +97,10 @@ struct Sample {
   int16_t x, y, z;
 };
 
-// Unit field directions: all over the sphere, or yaw only (a level board
-// turned about z: constant z component sin(inclination)).
-enum class Pattern { kSphere, kYaw };
+// Unit field directions: all over the sphere, yaw only (a level board
+// turned about z: constant z component sin(inclination)), or a band of
+// +-30 degrees about the equator (|z| <= 1/2).
+enum class Pattern { kSphere, kYaw, kBand };
 
 inline void direction(Rng &r, Pattern p, double h[3]) {
   if (p == Pattern::kYaw) {
@@ -109,13 +110,15 @@ inline void direction(Rng &r, Pattern p, double h[3]) {
     h[2] = std::sin(inc);
     return;
   }
-  double n = 0;
-  for (int i = 0; i < 3; i++) {
-    h[i] = r.gauss();
-    n += h[i] * h[i];
-  }
-  n = std::sqrt(n);
-  for (int i = 0; i < 3; i++) h[i] /= n;
+  do {
+    double n = 0;
+    for (int i = 0; i < 3; i++) {
+      h[i] = r.gauss();
+      n += h[i] * h[i];
+    }
+    n = std::sqrt(n);
+    for (int i = 0; i < 3; i++) h[i] /= n;
+  } while (p == Pattern::kBand && std::fabs(h[2]) > 0.5);
 }
 
 inline std::vector<Sample> samples(const Truth &t, int n, double noise, Rng &r,

@@ -943,24 +943,6 @@ double worst_direction_deg(const ifit_result &r, const Truth &t, Rng &rng) {
   return worst;
 }
 
-// n samples with directions within `tilt` of the horizontal (|z| <= sin tilt),
-// as synth::samples makes them.
-std::vector<Sample> band_samples(const Truth &t, int n, double noise, double tilt_deg, Rng &rng) {
-  std::vector<Sample> v;
-  while (static_cast<int>(v.size()) < n) {
-    double h[3], m[3];
-    synth::direction(rng, Pattern::kSphere, h);
-    if (std::fabs(h[2]) > std::sin(tilt_deg * M_PI / 180)) continue;
-    for (int i = 0; i < 3; i++) {
-      m[i] = t.b[i] + noise * t.field * rng.gauss();
-      for (int j = 0; j < 3; j++) m[i] += t.a.m[i][j] * h[j];
-    }
-    v.push_back({static_cast<int16_t>(std::lrint(m[0])), static_cast<int16_t>(std::lrint(m[1])),
-                 static_cast<int16_t>(std::lrint(m[2]))});
-  }
-  return v;
-}
-
 double median(std::vector<double> x) {
   std::sort(x.begin(), x.end());
   return x[x.size() / 2];
@@ -988,8 +970,8 @@ TEST(FitPredictedError, IsAboutTheErrorOfTheFit) {
     SCOPED_TRACE(cases[c].what);
     std::vector<double> err, pred;
     for (int rep = 0; rep < 15; rep++) {
-      const auto v = cases[c].band ? band_samples(t, 1000, cases[c].noise, 30, rng)
-                                   : synth::samples(t, 1000, cases[c].noise, rng);
+      const auto v = synth::samples(t, 1000, cases[c].noise, rng,
+                                    cases[c].band ? Pattern::kBand : Pattern::kSphere);
       ifit_result r;
       ASSERT_EQ(fit(v, IFIT_MODEL_FULL, &r), IFIT_OK);
       err.push_back(worst_direction_deg(r, t, rng));
