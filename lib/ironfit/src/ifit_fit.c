@@ -154,9 +154,9 @@ IFIT_NOINLINE static ifit_status solve_quadric(const ifit_wmom *w, const ifit_re
 #else
   *unexplained = 1.0f - r->delta * v1_norm2;
 #endif
-  /* the running estimate skips it (its stack is the deepest), and so do
-   * auto's models that cannot win (with the noise bound, auto has few
-   * cycles left to its 4 M) */
+  /* the running estimate skips it (it needs none, every 32 samples), and
+   * so do auto's models that cannot win (with the noise bound, auto has
+   * few cycles left to its 4 M) */
   if (cd->error_wanted) {
     out->error_deg = ifit_error_deg(r, work, *unexplained, cd->n);
   }

@@ -58,8 +58,8 @@ ifit_status ifit_reduce(const ifit_wmom *w, ifit_model model, ifit_reduced *r);
 
 /* ifit_fit without the noise-bias correction (IFIT_ALS) and the predicted
  * error (error_deg 0): the engine's running estimate (a sphere every 32
- * samples, where the bound's 1.5 to 2 M cycles would stall the sample loop,
- * and whose stack is the deepest; the anchor needs no better). */
+ * samples, where the bound's 1.5 to 2 M cycles would stall the sample loop;
+ * the anchor needs no better). */
 ifit_status ifit_fit_estimate(const ifit_moments *m, ifit_model model, ifit_result *out);
 
 /* The model's columns and S / n of them, packed lower, into r. */
