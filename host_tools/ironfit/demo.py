@@ -22,11 +22,11 @@ from pathlib import Path
 
 import numpy as np
 
-from . import metrics, plots, reference, simulator, synth
+from . import metrics, plots, simulator, synth
 from .commands.calibrate import BoardFit, collect, judge, one_line
-from .commands.info import ActiveCal, active_cal
+from .commands.info import ActiveCal, active_cal, board_info
 from .commands.stream import parse_stream_line
-from .commands.verify import board_sums
+from .commands.verify import board_sums, reference_fit
 from .device import Board, Line
 from .errors import EXIT_BAD_INPUT, EXIT_FIT_FAILED, EXIT_OK, IronfitError
 from .ports import Console, open_serial
@@ -77,6 +77,7 @@ class Demo:
         self.seed = seed
         self.console = Console()
         self.step_no = 0
+        self.als = False  # the board's fits remove the noise bias (read from `info` in run)
 
     def step(self, text: str) -> None:
         self.step_no += 1
@@ -195,9 +196,10 @@ class Demo:
     def compare(
         self, fit: BoardFit, taken: np.ndarray, truth: synth.Truth, streamed: np.ndarray
     ) -> list[Check]:
-        ref = reference.fit(taken.astype(float), "auto")
+        ref = reference_fit(taken, "auto", self.als)
         board = fit.result
-        self.step(f"the board against the NumPy reference (same {len(taken)} samples) and truth")
+        which = "the NumPy ALS reference" if self.als else "the NumPy reference"
+        self.step(f"the board against {which} (same {len(taken)} samples) and truth")
         checks = comparison(board, ref, truth, taken, streamed)
         for line in table(checks):
             self.detail(line)
@@ -229,6 +231,7 @@ class Demo:
         try:
             board = self.connect(sim)
             try:
+                self.als = board_info(board).als  # the reference it is judged against
                 fit = self.calibrate(board)
                 saved = active_cal(board)
                 taken = self.samples_summed(board, field.mag)
