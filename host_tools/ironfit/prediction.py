@@ -19,7 +19,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from . import als
+from . import als, reference
 from .coverage import BOARD_COVERAGE_MIN
 from .moments import EXPONENTS
 
@@ -66,27 +66,29 @@ def _moments(w: np.ndarray) -> np.ndarray:
     return np.array([np.mean(w[:, 0] ** a * w[:, 1] ** b * w[:, 2] ** c) for a, b, c in EXPONENTS])
 
 
-def _quadric_3d(a_inv: np.ndarray, b_w: np.ndarray, scale: float) -> np.ndarray:
-    """The calibration's quadric |h|^2 - 1 in w coordinates, numpy's D order."""
+Quadric = tuple[np.ndarray, np.ndarray, float]
+
+
+def _quadric(a_inv: np.ndarray, b_w: np.ndarray, scale: float) -> Quadric:
+    """Q, u and d of the calibration's quadric |h|^2 - 1 = w^T Q w + 2 u^T w + d in w
+    coordinates (w = m / scale, less the centre: b_w is b there), any dimension."""
     a_w = scale * a_inv
     q = a_w.T @ a_w
-    u = -q @ b_w
-    d = float(b_w @ q @ b_w) - 1.0
+    return q, -q @ b_w, float(b_w @ q @ b_w) - 1.0
+
+
+def _quadric_3d(a_inv: np.ndarray, b_w: np.ndarray, scale: float) -> np.ndarray:
+    """The quadric in numpy's D order [xx, yy, zz, 2yz, 2xz, 2xy, 2x, 2y, 2z, 1]."""
+    q, u, d = _quadric(a_inv, b_w, scale)
     return np.array([q[0, 0], q[1, 1], q[2, 2], q[1, 2], q[0, 2], q[0, 1], *u, d])
 
 
 def _planar(m: np.ndarray, a_inv: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Raw S of the planar D [xx, yy, 2xy, 2x, 2y, 1] and the fit's quadric, both in w."""
     c, k = board_frame(m, 2)
-    w = (m[:, :2] - c[:2]) / 2.0**k
-    x, y = w.T
-    design = np.column_stack([x * x, y * y, 2 * x * y, 2 * x, 2 * y, np.ones_like(x)])
-    a_w = 2.0**k * a_inv[:2, :2]
-    q = a_w.T @ a_w
-    b_w = (b[:2] - c[:2]) / 2.0**k
-    u = -q @ b_w
-    v = np.array([q[0, 0], q[1, 1], q[0, 1], *u, float(b_w @ q @ b_w) - 1.0])
-    return design.T @ design / len(w), v
+    q, u, d = _quadric(a_inv[:2, :2], (b[:2] - c[:2]) / 2.0**k, 2.0**k)
+    scatter = reference.mean_scatter((m[:, :2] - c[:2]) / 2.0**k)
+    return scatter, np.array([q[0, 0], q[1, 1], q[0, 1], *u, d])
 
 
 def _weak_norm(matrix: np.ndarray, y: np.ndarray) -> float:

@@ -141,7 +141,7 @@ class _Data:
 
     @cached_property
     def scatter_3d(self) -> np.ndarray:
-        return _mean_scatter(self.frame_3d.w)
+        return mean_scatter(self.frame_3d.w)
 
 
 def _unit_spread(centred: np.ndarray) -> tuple[np.ndarray, float]:
@@ -190,7 +190,7 @@ def _frame(m: np.ndarray, dims: int) -> _Frame:
     return _Frame(centre=centre, sigma=t * rms, w=unit / rms)
 
 
-def _mean_scatter(w: np.ndarray) -> np.ndarray:
+def mean_scatter(w: np.ndarray) -> np.ndarray:
     """S / n for D = [quadratic terms..., 2x, 2y, (2z), 1] of the w coordinates."""
     if w.shape[1] == 3:
         x, y, z = w.T
@@ -351,7 +351,7 @@ def _solve_3d(data: _Data, model: str) -> tuple[_Calibration, str]:
 
 def _solve_planar(m: np.ndarray) -> _Calibration:
     frame = _frame(m, 2)
-    scatter = _mean_scatter(frame.w)
+    scatter = mean_scatter(frame.w)
     quad = _quadric_planar(
         *_solve_reduced(scatter[:3, :3], scatter[:3, 3:], scatter[3:, 3:], _C_LG["planar"])
     )

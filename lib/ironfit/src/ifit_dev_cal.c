@@ -170,17 +170,12 @@ static uint16_t float_high(const float *x) {
  * (limits: ifit_device.h, whose tests check their bits). */
 static IFIT_NOINLINE uint8_t distrust(const ifit_result *res) {
   const uint8_t partial = float_high(&res->coverage) < IFIT_DEV_COV_MIN_HIGH;
-#if IFIT_ALS
-  if (float_high(&res->error_deg) < (partial ? IFIT_DEV_ERR_PARTIAL_HIGH : IFIT_DEV_ERR_MAX_HIGH)) {
+  /* without IFIT_ALS partial coverage is never enough: the uncorrected
+   * fit's noise bias, which the prediction leaves out, grows as it shrinks */
+  if (!(partial && !IFIT_ALS) &&
+      float_high(&res->error_deg) < (partial ? IFIT_DEV_ERR_PARTIAL_HIGH : IFIT_DEV_ERR_MAX_HIGH)) {
     return IFIT_REC_OK;
   }
-#else
-  /* the uncorrected fit's noise bias, which the prediction leaves out,
-   * grows as coverage shrinks: partial coverage is never enough */
-  if (!partial && float_high(&res->error_deg) < IFIT_DEV_ERR_MAX_HIGH) {
-    return IFIT_REC_OK;
-  }
-#endif
   return partial ? IFIT_REC_E_COVERAGE : IFIT_REC_E_UNCERTAIN;
 }
 

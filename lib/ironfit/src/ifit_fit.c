@@ -241,9 +241,9 @@ IFIT_NEAR_FP IFIT_NOINLINE static uint8_t bic_lower(float x, uint16_t n, uint8_t
   return power > 1.0f;
 }
 
-/* Out of line, so its frame is not under the exact centring's. */
-IFIT_NOINLINE static ifit_status fit_auto(ifit_centred *cd, ifit_result *out) {
-  const ifit_status shape3 = shape(cd, 3);
+/* Out of line, so its frame is not under the exact centring's. shape3:
+ * shape(cd, 3). */
+IFIT_NOINLINE static ifit_status fit_auto(ifit_centred *cd, ifit_status shape3, ifit_result *out) {
   if (shape3 == IFIT_E_COPLANAR) {
     return fit_model(cd, shape(cd, 2), IFIT_MODEL_PLANAR, IFIT_REASON_COPLANAR, out);
   }
@@ -344,11 +344,13 @@ static ifit_status fit_work(const ifit_moments *m, ifit_model model, ifit_result
         ifit_centred *cd = (ifit_centred *)work;
         ifit_mom_centre(m, cd);
         cd->error_wanted = final;
+        /* on the raw moments (the bound below leaves them raw again); auto's is the 3-D one */
+        const ifit_status shape_st = shape(cd, model == IFIT_MODEL_PLANAR ? 2 : 3);
 #if IFIT_ALS
         cd->noise_est = 0.0f;  /* the running estimate's, and planar's: uncorrected */
         /* auto on coplanar data solves planar, uncorrected: no bound (1.3 M cycles) */
         if (final && model != IFIT_MODEL_PLANAR &&
-            !(is_auto && shape(cd, 3) == IFIT_E_COPLANAR)) {
+            !(is_auto && shape_st == IFIT_E_COPLANAR)) {
           cd->noise_est = ifit_noise_bound(cd);
           /* the bound moved the moments: exactly raw again for the checks,
            * the plain fit and the corrected ones' starting point */
@@ -356,10 +358,9 @@ static ifit_status fit_work(const ifit_moments *m, ifit_model model, ifit_result
         }
 #endif
         if (is_auto) {
-          return fit_auto(cd, out);
+          return fit_auto(cd, shape_st, out);
         }
-        return fit_model(cd, shape(cd, model == IFIT_MODEL_PLANAR ? 2 : 3), model,
-                         IFIT_REASON_REQUESTED, out);
+        return fit_model(cd, shape_st, model, IFIT_REASON_REQUESTED, out);
       }
     }
   }
