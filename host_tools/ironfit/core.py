@@ -104,6 +104,9 @@ class Engine(ctypes.Structure):
         ("gated", ctypes.c_uint16),
         ("residual", ctypes.c_float),
         ("gate_run", ctypes.c_uint8),
+        ("gate_lo", ctypes.c_uint8),
+        ("gate_hi", ctypes.c_uint8),
+        ("warming", ctypes.c_uint8),
         ("cov", Cov),
         ("mom", Moments),
     ]
@@ -113,6 +116,9 @@ class Engine(ctypes.Structure):
 ENG_SOURCES = {"sensor": 0, "host": 1}
 ENG_OK, ENG_SKIPPED, ENG_TARGET, ENG_GATED = 0, 4, 5, 6
 ENG_FIT_WORK_BYTES = 160  # IFIT_FIT_WORK_BYTES (ironfit.h)
+# IFIT_ENG_WARM_UP_N (ifit_engine.h): the samples a sensor collection takes first to find
+# its outlier gate's anchor, then drops (docs/MODELS.md, "Outlier gate")
+ENG_WARM_UP_N = 64
 
 _FLOAT3 = ctypes.c_float * 3
 _P_FLOAT = ctypes.POINTER(ctypes.c_float)
@@ -315,6 +321,7 @@ class EngineRun:
     result: Result  # ifit_engine_stop's, coverage the board's running estimate
     sums: MomentSums  # the exact sums of the samples taken
     gated: tuple[int, ...]  # rows the outlier gate kept out (sensor collections only)
+    dropped: int  # rows the warm-up took and dropped (sensor collections: ENG_WARM_UP_N)
 
     @property
     def taken(self) -> int:
@@ -338,9 +345,10 @@ def engine_collect(
     lib.ifit_engine_init(ref)
     if lib.ifit_engine_start(ref, MODEL_CODES[model], target, ENG_SOURCES[source]) != ENG_OK:
         raise ValueError(f"the engine refused model {model!r} from {source!r}")
-    add, gated = lib.ifit_engine_add, []
+    add, gated, fed = lib.ifit_engine_add, [], 0
     for row, (x, y, z) in enumerate(as_int16_samples(samples).tolist()):
         status = add(ref, x, y, z, 0)
+        fed = row + 1
         if status == ENG_TARGET:
             break  # the target, or full sums (65,535 samples): the board stops there too
         if status == ENG_GATED:
@@ -348,7 +356,8 @@ def engine_collect(
     out = Result()
     work = ctypes.create_string_buffer(ENG_FIT_WORK_BYTES)
     lib.ifit_engine_stop(ref, ctypes.byref(out), work)
-    return EngineRun(out, sums_of(engine.mom), tuple(gated))
+    taken = int(engine.mom.n)
+    return EngineRun(out, sums_of(engine.mom), tuple(gated), fed - taken - len(gated))
 
 
 def fit(

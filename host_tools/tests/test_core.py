@@ -282,6 +282,14 @@ def test_the_boards_coverage_limit_is_the_headers():
     assert match and float(match.group(1)) == coverage.BOARD_COVERAGE_MIN
 
 
+def test_the_warm_up_length_is_the_headers():
+    header = (HEADER_DIR / "ifit_engine.h").read_text(encoding="utf-8")
+    every = re.search(r"#define IFIT_ENG_ESTIMATE_EVERY (\d+)u", header)
+    warm = re.search(r"#define IFIT_ENG_WARM_UP_N \((\d+)u \* IFIT_ENG_ESTIMATE_EVERY\)", header)
+    assert every and warm
+    assert int(warm.group(1)) * int(every.group(1)) == core.ENG_WARM_UP_N
+
+
 def test_engine_collection_gates_spikes_for_the_sensor_only():
     """The engine as the board runs it: a sensor collection keeps spikes out of its sums
     (docs/MODELS.md, "Outlier gate"), a host collection takes every sample, and without
@@ -290,8 +298,9 @@ def test_engine_collection_gates_spikes_for_the_sensor_only():
     spiky = synth.generate(synth.SynthOptions(n=2000, seed=12, noise=0.005, outliers=0.01))
     host = core.engine_collect(spiky.mag, "full", source="host")
     sensor = core.engine_collect(spiky.mag, "full", source="sensor")
-    assert (host.taken, host.gated) == (2000, ())
-    assert sensor.taken + len(sensor.gated) == 2000
+    assert (host.taken, host.gated, host.dropped) == (2000, (), 0)
+    assert sensor.dropped == core.ENG_WARM_UP_N  # the warm-up found the anchor
+    assert sensor.taken + len(sensor.gated) + sensor.dropped == 2000
     spikes = set(np.flatnonzero((spiky.mag != clean.mag).any(axis=1)).tolist())
     assert len(spikes) == spiky.truth.outlier_samples == 20
     assert set(sensor.gated) <= spikes  # no clean sample lost
@@ -305,7 +314,8 @@ def test_engine_collection_gates_spikes_for_the_sensor_only():
     }
     assert err["sensor"] < 2.0 < err["host"]
     plain = core.engine_collect(clean.mag, "full")
-    assert plain.gated == () and plain.sums == moments.moment_sums(clean.mag)
-    reference_fit = core.fit(clean.mag, "full")
+    after = clean.mag[core.ENG_WARM_UP_N :]  # what the warm-up leaves
+    assert plain.gated == () and plain.sums == moments.moment_sums(after)
+    reference_fit = core.fit(after, "full")
     np.testing.assert_array_equal(np.array(plain.result.b), np.float32(reference_fit.b))
 

@@ -96,7 +96,8 @@ def test_raw_samples_streamed_while_collecting_are_the_ones_summed(board, tmp_pa
         streamed = collect_with_raw_stream(sb.board, STREAMED_SAMPLES)
         sums = board_sums(sb.board)
         cal = active_cal(sb.board)
-    assert sums.n >= STREAMED_SAMPLES
+    # every sample streams; the warm-up's are not summed (docs/MODELS.md, "Outlier gate")
+    assert sums.n >= STREAMED_SAMPLES - core.ENG_WARM_UP_N
     taken = rows_summed(streamed, sums, looped=False)
     assert taken is not None, "the streamed samples do not contain the ones the board summed"
     truth = rec.data.truth.to_json()

@@ -36,8 +36,18 @@ std::vector<std::string> feed_all(Board &b, const std::vector<Sample> &v) {
 }
 
 // Feeds the samples as sensor samples (20 ms apart from t_ms on); every line.
+// v behind the warm-up of a sensor collection: its first IFIT_ENG_WARM_UP_N
+// samples once more in front (the engine drops the warm-up's samples once they
+// found its anchor), so the sums are v's.
+std::vector<Sample> warmed(const std::vector<Sample> &v) {
+  std::vector<Sample> w(v.begin(), v.begin() + IFIT_ENG_WARM_UP_N);
+  w.insert(w.end(), v.begin(), v.end());
+  return w;
+}
+
+// A sensor collection of v's samples, 20 ms apart, and what the board printed.
 std::vector<std::string> sense_all(Board &b, const std::vector<Sample> &v, uint32_t t_ms = 0) {
-  for (const Sample &s : v) b.sample(s.x, s.y, s.z, t_ms += 20);
+  for (const Sample &s : warmed(v)) b.sample(s.x, s.y, s.z, t_ms += 20);
   return b.take();
 }
 
@@ -96,7 +106,7 @@ TEST(DeviceBoot, StructSizeIsTheStaticRamBudget) {
   // The whole device state (the sketch keeps one ifit_device): on AVR it is
   // about 60 % smaller than here (pointers and alignment); the AVR figure is
   // printed by `make device-size`.
-  EXPECT_LT(sizeof(ifit_device), 700u);
+  EXPECT_LT(sizeof(ifit_device), 710u);
   std::printf("sizeof(ifit_device) on this host: %zu bytes (moments %zu)\n", sizeof(ifit_device),
               sizeof(ifit_moments));
 }
@@ -400,7 +410,7 @@ TEST(DeviceCalibration, ASlowSweepIsAccepted) {
 TEST(DeviceCalibration, SensorSamplesSkipSaturationAndFinishByThemselves) {
   Board b;
   b.take();
-  const auto v = make_samples(make_truth(2000.0, 0.5, kCentre), 300, 1.0, 16);
+  const auto v = warmed(make_samples(make_truth(2000.0, 0.5, kCentre), 300, 1.0, 16));
   ASSERT_EQ(last(b.cmd("cal start axis 300")), "ok collecting model=axis target=300 source=sensor");
   EXPECT_EQ(err_code(last(b.cmd("feed 1 2 3"))), "not_collecting");  // not a host collection
   uint32_t t = 0;
@@ -436,7 +446,7 @@ TEST(DeviceCalibration, SpikesAreGatedAndCounted) {
   EXPECT_EQ(fields(lines.back()).at("gated"), std::to_string(spikes));  // the last p line
   const auto st = fields(last(b.cmd("cal status")));
   EXPECT_EQ(st.at("gated"), std::to_string(spikes));
-  EXPECT_EQ(st.at("n"), "500");
+  EXPECT_EQ(st.at("n"), std::to_string(500 - IFIT_ENG_WARM_UP_N));  // after the warm-up
   ASSERT_EQ(last(b.cmd("cal stop")).rfind("ok", 0), 0u);
   EXPECT_EQ(fields(last(b.cmd("cal status"))).at("gated"), std::to_string(spikes));
   // a host collection takes the same spike
@@ -727,14 +737,17 @@ TEST(DeviceStream, EverySampleStreamsBeforeTheCollectionTakesIt) {
   ASSERT_EQ(last(b.cmd("stream raw 50")), "ok streaming kind=raw rate=50");
   ASSERT_EQ(last(b.cmd("cal start sphere 100")).rfind("ok collecting", 0), 0u);
   const double c[3] = {100, -50, 30};
-  const auto v = board::make_samples(board::make_truth(3000, 0.0, c), 100, 2.0, 7);
+  const auto v = warmed(board::make_samples(board::make_truth(3000, 0.0, c), 100, 2.0, 7));
   for (size_t i = 0; i < v.size(); i++) b.sample(v[i].x, v[i].y, v[i].z, 20 * (uint32_t)i);
   const auto lines = b.take();
-  ASSERT_EQ(g_sums_at_s.size(), 100u);  // none lost, the 32nd, 64th and 96th included
-  for (size_t i = 0; i < g_sums_at_s.size(); i++) EXPECT_EQ(g_sums_at_s[i], i) << "line " << i;
-  ASSERT_EQ(lines.size(), 101u);
-  EXPECT_EQ(lines[99].rfind("s raw 1980 ", 0), 0u) << lines[99];
-  EXPECT_EQ(lines[100].rfind("! cal done status=ok", 0), 0u) << lines[100];  // after the last line
+  const size_t n = v.size(), warm = IFIT_ENG_WARM_UP_N, every = IFIT_ENG_ESTIMATE_EVERY;
+  ASSERT_EQ(g_sums_at_s.size(), n);  // none lost, those of the estimates included
+  for (size_t i = 0; i < n; i++) {  // the warm-up's sums start over at each of its estimates
+    EXPECT_EQ(g_sums_at_s[i], i < warm ? i % every : i - warm) << "line " << i;
+  }
+  ASSERT_EQ(lines.size(), n + 1);
+  EXPECT_EQ(lines[n - 1].rfind("s raw " + std::to_string(20 * (n - 1)) + " ", 0), 0u) << lines[n - 1];
+  EXPECT_EQ(lines[n].rfind("! cal done status=ok", 0), 0u) << lines[n];  // after the last line
 }
 
 TEST(DeviceStream, FlagsSaturationAndLostSamples) {

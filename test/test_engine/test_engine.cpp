@@ -102,7 +102,7 @@ TEST(EngineStates, StopSolvesToDoneThenAgainToFailedAndBack) {
   EXPECT_EQ(e.state, IFIT_ENG_DONE);
   EXPECT_EQ(e.result_model, IFIT_MODEL_FULL);
   EXPECT_EQ(e.residual, r.residual_rms);
-  EXPECT_EQ(e.mom.n, 400);  // sums kept after stop
+  EXPECT_EQ(e.mom.n, 400 - IFIT_ENG_WARM_UP_N);  // sums kept after stop (less the warm-up)
   // done -> stop again: refused
   EXPECT_EQ(ifit_engine_stop(&e, &r, work()), IFIT_ENG_E_NOT_COLLECTING);
   EXPECT_EQ(ifit_engine_add(&e, 1, 1, 1, 0), IFIT_ENG_E_NOT_COLLECTING);
@@ -527,7 +527,8 @@ TEST(EngineGate, SpikesStayOutOfASensorCollectionsSums) {
       gated += st == IFIT_ENG_GATED;
       spikes_gated += st == IFIT_ENG_GATED && spike[i];
     }
-    EXPECT_EQ(e.mom.n, v.size() - gated);
+    const size_t warm_up = source == IFIT_ENG_SRC_SENSOR ? IFIT_ENG_WARM_UP_N : 0;
+    EXPECT_EQ(e.mom.n, v.size() - warm_up - gated);
     ifit_eng_progress p;
     ifit_engine_progress(&e, &p);
     EXPECT_EQ(p.gated, gated);  // what `p` lines and `cal status` report
@@ -556,7 +557,7 @@ TEST(EngineGate, AnElongatedEllipsoidLosesNoSample) {
     ifit_engine_init(&e);
     ASSERT_EQ(ifit_engine_start(&e, IFIT_MODEL_FULL, 0, IFIT_ENG_SRC_SENSOR), IFIT_ENG_OK);
     feed(&e, make_samples(t, 4000, 3.0, seed));
-    EXPECT_EQ(e.mom.n, 4000);
+    EXPECT_EQ(e.mom.n, 4000 - IFIT_ENG_WARM_UP_N);  // every sample after the warm-up
   }
 }
 
@@ -589,28 +590,82 @@ TEST(EngineGate, ARunOfOutliersOpensTheGateUntilASampleFitsAgain) {
   ifit_engine e;
   ifit_engine_init(&e);
   ASSERT_EQ(ifit_engine_start(&e, IFIT_MODEL_SPHERE, 0, IFIT_ENG_SRC_SENSOR), IFIT_ENG_OK);
-  feed(&e, make_samples(truth, 64, 1.0, 41));
+  feed(&e, make_samples(truth, 2 * IFIT_ENG_WARM_UP_N, 1.0, 41));
   ASSERT_NE(e.anchor_r, 0);
+  ASSERT_EQ(e.mom.n, IFIT_ENG_WARM_UP_N);
   const int16_t far[3] = {static_cast<int16_t>(kCentre[0] + 5000), 0, 0};  // 2.5 radii out
   for (uint32_t i = 0; i < IFIT_ENG_GATE_RUN; i++) {
     EXPECT_EQ(ifit_engine_add(&e, far[0], far[1], far[2], 0), IFIT_ENG_GATED) << i;
   }
   EXPECT_EQ(ifit_engine_add(&e, far[0], far[1], far[2], 0), IFIT_ENG_OK);
   EXPECT_EQ(ifit_engine_add(&e, far[0], far[1], far[2], 0), IFIT_ENG_OK);
-  EXPECT_EQ(e.mom.n, 66);
+  EXPECT_EQ(e.mom.n, IFIT_ENG_WARM_UP_N + 2);
   const int16_t near[3] = {static_cast<int16_t>(kCentre[0] + 2000),
                            static_cast<int16_t>(kCentre[1]), static_cast<int16_t>(kCentre[2])};
   EXPECT_EQ(ifit_engine_add(&e, near[0], near[1], near[2], 0), IFIT_ENG_OK);
   EXPECT_EQ(ifit_engine_add(&e, far[0], far[1], far[2], 0), IFIT_ENG_GATED);
-  // the band's edges about the anchor: 1/4 and 7/4 radii
+  // the band's edges about the anchor: gate_lo and gate_hi 64ths of its radius
   const int16_t cx = e.anchor_c[0], cy = e.anchor_c[1], cz = e.anchor_c[2];
-  const int r = e.anchor_r;
-  EXPECT_EQ(ifit_engine_add(&e, static_cast<int16_t>(cx + r * 26 / 100), cy, cz, 0), IFIT_ENG_OK);
-  EXPECT_EQ(ifit_engine_add(&e, static_cast<int16_t>(cx + r * 24 / 100), cy, cz, 0),
-            IFIT_ENG_GATED);
-  EXPECT_EQ(ifit_engine_add(&e, static_cast<int16_t>(cx + r * 174 / 100), cy, cz, 0), IFIT_ENG_OK);
-  EXPECT_EQ(ifit_engine_add(&e, static_cast<int16_t>(cx + r * 176 / 100), cy, cz, 0),
-            IFIT_ENG_GATED);
+  const int r = e.anchor_r, lo = r * e.gate_lo / 64, hi = r * e.gate_hi / 64;
+  // (to 8 counts: the gate compares in 4-count steps)
+  EXPECT_EQ(ifit_engine_add(&e, static_cast<int16_t>(cx + lo + 8), cy, cz, 0), IFIT_ENG_OK);
+  EXPECT_EQ(ifit_engine_add(&e, static_cast<int16_t>(cx + lo - 8), cy, cz, 0), IFIT_ENG_GATED);
+  EXPECT_EQ(ifit_engine_add(&e, static_cast<int16_t>(cx + hi - 8), cy, cz, 0), IFIT_ENG_OK);
+  EXPECT_EQ(ifit_engine_add(&e, static_cast<int16_t>(cx + hi + 8), cy, cz, 0), IFIT_ENG_GATED);
+  EXPECT_LT(hi - lo, r / 2);  // a sphere with 1 count of noise: far narrower than the widest
+}
+
+TEST(EngineGate, TheBandNarrowsToTheDataAndStaysWithinTheWidest) {
+  // A sphere with 1 % noise: after 1000 samples the band is the data's spread and
+  // the estimate's centre (within a sixth of the radius either way), where 3:3:1
+  // soft iron keeps the widest band (the data span 0.4..1.2 of its radius).
+  const auto sphere = make_truth(2000.0, 0.0, kCentre);
+  board::Truth flat{};
+  const double axes[3] = {3000.0, 3000.0, 1000.0};
+  for (int i = 0; i < 3; i++) flat.a[i][i] = axes[i], flat.b[i] = kCentre[i];
+  uint8_t band[2][2];
+  for (int k = 0; k < 2; k++) {
+    ifit_engine e;
+    ifit_engine_init(&e);
+    ASSERT_EQ(ifit_engine_start(&e, IFIT_MODEL_FULL, 0, IFIT_ENG_SRC_SENSOR), IFIT_ENG_OK);
+    feed(&e, make_samples(k == 0 ? sphere : flat, 1000, k == 0 ? 20.0 : 3.0, 61));
+    band[k][0] = e.gate_lo, band[k][1] = e.gate_hi;
+  }
+  EXPECT_GE(band[0][0], 52);  // 0.81 of the radius
+  EXPECT_LE(band[0][1], 76);  // 1.19
+  EXPECT_LE(band[0][1] - band[0][0], 20);  // +-0.16
+  EXPECT_EQ(band[1][0], 8);    // the widest band: 1/8 ..
+  EXPECT_GE(band[1][1], 100);  // .. up to 7/4
+  EXPECT_LE(band[1][1], 112);
+}
+
+TEST(EngineGate, TheWarmUpKeepsEarlySpikesOutOfTheSums) {
+  // Spikes among the first samples, before any anchor: the sums start over behind
+  // the gate (twice: the first anchor a spike pulled gates the next 32), so the
+  // result is that of the clean samples after the warm-up. A host collection takes
+  // every sample.
+  const auto truth = make_truth(2000.0, 0.0, kCentre);
+  auto v = make_samples(truth, 1000, 2.0, 71);
+  for (int i : {5, 20}) {  // 3 and 2 field strengths out
+    v[i].x = static_cast<int16_t>(v[i].x + (i == 5 ? 6000 : -4000));
+  }
+  for (uint8_t source : {IFIT_ENG_SRC_SENSOR, IFIT_ENG_SRC_HOST}) {
+    ifit_engine e;
+    ifit_engine_init(&e);
+    ASSERT_EQ(ifit_engine_start(&e, IFIT_MODEL_SPHERE, 0, source), IFIT_ENG_OK);
+    for (size_t i = 0; i < v.size(); i++) {
+      ASSERT_EQ(ifit_engine_add(&e, v[i].x, v[i].y, v[i].z, 0), IFIT_ENG_OK) << i;
+    }
+    EXPECT_EQ(e.mom.n, source == IFIT_ENG_SRC_SENSOR ? 1000 - IFIT_ENG_WARM_UP_N : 1000);
+    ifit_result r;
+    ASSERT_EQ(ifit_engine_stop(&e, &r, work()), IFIT_ENG_OK);
+    ASSERT_EQ(r.status, IFIT_OK);
+    if (source == IFIT_ENG_SRC_SENSOR) {
+      EXPECT_LT(r.residual_rms, 0.002f);  // 2 counts of noise in 2000
+    } else {
+      EXPECT_GT(r.residual_rms, 0.05f);  // the spikes are in
+    }
+  }
 }
 
 TEST(EngineGate, AutoDoesNotGateAgainstAPlaneFittedToAFirstTilt) {

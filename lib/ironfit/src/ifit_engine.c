@@ -4,6 +4,7 @@
  */
 #include "ifit_engine.h"
 
+#include <math.h>
 #include <stddef.h>
 #include <string.h>
 
@@ -89,7 +90,7 @@ IFIT_AFTER_FP static IFIT_NOINLINE uint8_t far_from(const int16_t ref[3], const 
 /* (uint16_t)y for 0.5 <= y < 65536, from the float's bits (exponent 126
  * to 142): the conversion's result without libgcc's float to integer
  * routine, linked for this one use. */
-static uint16_t trunc_u16(float y) {
+static IFIT_NOINLINE uint16_t trunc_u16(float y) {
   uint32_t b;
   memcpy(&b, &y, sizeof b);
   uint16_t m = (uint16_t)((uint16_t)(b >> 8) | 0x8000u);  /* the significand's top 16 bits */
@@ -110,6 +111,30 @@ static uint16_t trunc_u16(float y) {
  * grown since the drift point was set, the estimate becomes the drift point:
  * its drift so far came with new directions (the estimate learning during
  * a sweep); drift without new directions (a magnet added) adds up. */
+/* The gate's band (ifit_engine.h, "Outlier gate") after an estimate of
+ * radius (counts) and residual (RMS of (|h|^2 - 1) / 2, about the spread
+ * of |h|) whose centre is within 1/IFIT_ENG_MOVE_DIV of anchor_r from the
+ * anchor's (update_anchor sees to it): the estimate's own band, |h| within
+ * 1 - 6 residual .. 1 + 4 residual (|h|^2 within 1 +- 8 residual, and
+ * wider), widened by 1/32 and by the uncertainty of its centre, then by
+ * that 1/32 of anchor_r; in 64ths of the anchor's radius, and within the
+ * widest band, 8..112. */
+IFIT_AFTER_FP static IFIT_NOINLINE void set_band(ifit_engine *e, uint16_t radius, float residual) {
+  /* the estimate's radius in 64ths of anchor_r: 32..96 (past 1/2 the bins clear
+   * and anchor_r is the estimate's) */
+  const uint8_t k = (uint8_t)(((uint32_t)radius << 6) / e->anchor_r);
+  const float kf = (float)k, rk = residual * kf;
+  /* the estimate's centre is unsure by 5 spreads at 32 samples, falling as
+   * 1 / sqrt(n): 5 sqrt(32 / n) = sqrt(800 / n) */
+  const float t = (0.03125f + sqrtf(800.0f / (float)e->mom.n) * residual) * kf + 2.0f;
+  const float below = 6.0f * rk + t, above = 4.0f * rk + t;  /* 64ths; NaN: the widest */
+  const uint8_t a = below < 128.0f ? (uint8_t)trunc_u16(below) : 128u;
+  const uint8_t c = above < 128.0f ? (uint8_t)trunc_u16(above) : 128u;
+  e->gate_lo = (uint8_t)(a + 9u <= k ? k - 1u - a : 8u);
+  e->gate_hi = (uint8_t)(k + c < 111u ? k + 1u + c : 112u);
+}
+typedef char ifit_eng_check_band[64 / IFIT_ENG_MOVE_DIV == 2 ? 1 : -1];
+
 IFIT_AFTER_FP static IFIT_NOINLINE void update_anchor(ifit_engine *e, const ifit_result *r,
                                                      uint8_t model) {
   const float *v = r->b;  /* b[0..2], field: consecutive in ifit_result */
@@ -135,7 +160,7 @@ IFIT_AFTER_FP static IFIT_NOINLINE void update_anchor(ifit_engine *e, const ifit
     memset(&e->cov, 0, sizeof e->cov);  /* what ifit_cov_init does */
     e->anchor_model = model;
   }
-  if (clear || far_from(e->anchor_c, c, ar, 3)) {
+  if (clear || far_from(e->anchor_c, c, ar, 5)) {
     memcpy(e->anchor_c, c, sizeof e->anchor_c);
     uint8_t hint;
     const uint8_t hits = scan_bins(e, &hint);  /* 0 after a clear */
@@ -145,8 +170,9 @@ IFIT_AFTER_FP static IFIT_NOINLINE void update_anchor(ifit_engine *e, const ifit
       e->anchor_r = u[3];
     }
   }
+  set_band(e, u[3], r->residual_rms);
 }
-typedef char ifit_eng_check_div[IFIT_ENG_CLEAR_DIV == 1 << 1 && IFIT_ENG_MOVE_DIV == 1 << 3 ? 1 : -1];
+typedef char ifit_eng_check_div[IFIT_ENG_CLEAR_DIV == 1 << 1 && IFIT_ENG_MOVE_DIV == 1 << 5 ? 1 : -1];
 typedef char ifit_eng_check_field[offsetof(ifit_result, field) ==
                                           offsetof(ifit_result, b) + 3u * sizeof(float) ? 1 : -1];
 
@@ -189,22 +215,53 @@ ifit_eng_status ifit_engine_start(ifit_engine *e, uint8_t model, uint16_t target
   e->target_n = target_n;
   e->model = model;
   e->source = source;
+  e->warming = source == IFIT_ENG_SRC_SENSOR ? IFIT_ENG_WARM_UPS : 0u;
   e->result_model = model;
   return IFIT_ENG_OK;
 }
 
+/* (g / 64 of rh)^2 for rh < 32768, g <= 112: under 2^32. The root is
+ * taken in halves of rh's unit (under 2^15) and squared signed, as 16 x
+ * 16-bit products: an unsigned one is a 32 x 32 here (libgcc's __mulsi3). */
+static IFIT_NOINLINE uint32_t band_sq(uint16_t rh, uint8_t g) {
+  const int16_t v = (int16_t)(((uint32_t)rh * g) >> 7);
+  return (uint32_t)((int32_t)v * v) << 2;
+}
+
 /* 1 when h (counts from the anchor's centre, each within +-65535) lies
- * outside the gate's band about the anchor's radius r (counts, > 0). In
- * halved counts the squares fit uint32: d2 <= 3 * 2^30, 49 (r / 8)^2 < 2^32. */
-IFIT_AFTER_FP static IFIT_NOINLINE uint8_t outlier(const int32_t *h, uint16_t r) {
+ * outside the gate's band, gate_lo..gate_hi 64ths of the anchor's radius
+ * (8..112). In halved counts the squares fit uint32: d2 <= 3 * 2^30,
+ * (112 (r / 2) / 64)^2 < 2^32. */
+IFIT_AFTER_FP static IFIT_NOINLINE uint8_t outlier(const ifit_engine *e, const int32_t *h) {
   uint32_t d2 = 0;
   for (const int32_t *end = h + 3; h != end; h++) {
     const int16_t q = (int16_t)(*h >> 1);  /* arithmetic on AVR and hosts */
     d2 += (uint32_t)((int32_t)q * q);
   }
-  const uint16_t rh = r >> 1;
-  const uint32_t lo2 = ((uint32_t)rh * rh) >> 4;  /* (r / 4)^2 */
-  return d2 < lo2 || d2 > lo2 * 49u;              /* (7 r / 4)^2 */
+  const uint16_t rh = e->anchor_r >> 1;
+  return d2 < band_sq(rh, e->gate_lo) || d2 > band_sq(rh, e->gate_hi);
+}
+
+/* Whether the gate applies to the next sample: a sensor collection with an
+ * anchor, not auto's planar one (auto falls back to it when the sphere
+ * finds the data coplanar, which a first tilt about one axis also is: the
+ * plane's circle then says nothing of the 3-D samples to come). */
+static IFIT_NOINLINE uint8_t gating(const ifit_engine *e) {
+  return e->source == IFIT_ENG_SRC_SENSOR && e->anchor_r != 0u &&
+         (e->anchor_model == IFIT_MODEL_SPHERE || e->model == IFIT_MODEL_PLANAR);
+}
+
+/* The warm-up (ifit_engine.h, "Outlier gate"), after an estimate: while
+ * it lasts, an estimate the gate follows drops the sums it came from (their
+ * samples passed no gate, or one about an anchor a spike may have pulled). */
+static IFIT_NOINLINE void warm_up(ifit_engine *e) {
+  const uint16_t n = e->mom.n;
+  if (e->warming != 0u && gating(e) && n <= IFIT_ENG_WARM_UP_N) {
+    memset(&e->mom, 0, sizeof e->mom);  /* what ifit_mom_init does */
+    e->warming--;
+  } else if (n >= IFIT_ENG_WARM_UP_N) {
+    e->warming = 0;  /* no anchor to gate against by then: the samples stay */
+  }
 }
 
 IFIT_AFTER_FP static IFIT_NOINLINE uint8_t target_reached(const ifit_engine *e) {
@@ -232,12 +289,7 @@ IFIT_AFTER_FP IFIT_NO_SHRINK_WRAP ifit_eng_status ifit_engine_add(ifit_engine *e
   for (uint8_t i = 0; i < 3; i++) {
     h[i] = (int32_t)v[i] - e->anchor_c[i];
   }
-  /* Not against auto's planar anchor: auto falls back to it when the sphere
-   * finds the data coplanar, which a first tilt about one axis also is (the
-   * plane's circle then says nothing of the 3-D samples to come). */
-  if (e->source == IFIT_ENG_SRC_SENSOR && e->anchor_r != 0u &&
-      (e->anchor_model == IFIT_MODEL_SPHERE || e->model == IFIT_MODEL_PLANAR) &&
-      outlier(h, e->anchor_r)) {
+  if (gating(e) && outlier(e, h)) {
     if (e->gate_run < IFIT_ENG_GATE_RUN) {
       e->gate_run++;
       e->gated += e->gated != 0xFFFFu;
@@ -259,6 +311,7 @@ IFIT_AFTER_FP IFIT_NO_SHRINK_WRAP ifit_eng_status ifit_engine_add(ifit_engine *e
     IFIT_MARK_BEGIN(IFIT_MARK_ESTIMATE);
     eng_estimate(e);
     IFIT_MARK_END(IFIT_MARK_ESTIMATE);
+    warm_up(e);
   }
   return target_reached(e) ? IFIT_ENG_TARGET : IFIT_ENG_OK;
 }

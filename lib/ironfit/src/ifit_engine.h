@@ -66,18 +66,32 @@
  *
  * Saturated samples (the caller's flag) never enter the sums or the bins.
  *
- * Outlier gate. A sensor sample farther than 7/4 of the anchor's radius
- * from its centre, or nearer than 1/4, is a spike (a glitch, a magnet
- * passing by), not the field: it is not taken (IFIT_ENG_GATED). The band is
- * wide because the anchor is a sphere and the data an ellipsoid: it holds
- * ellipsoids of axis ratio 3 (an early anchor may still gate a few samples
- * near their short axis). A run of IFIT_ENG_GATE_RUN gated
- * samples in a row is not a spike but a wrong anchor (a short arc fitted
- * early) or a changed field: from then on the gate takes every sample until
- * one falls inside the band again, so at most IFIT_ENG_GATE_RUN samples of
- * a stretch are lost. Samples before the first anchor, samples of auto
+ * Outlier gate. A sensor sample outside the gate's band about the
+ * anchor's centre, gate_lo..gate_hi 64ths of anchor_r, is a spike (a
+ * glitch, a magnet passing by), not the field: it is not taken
+ * (IFIT_ENG_GATED). Each estimate sets the band (ifit_engine.c, set_band):
+ * its own spread (|h| within 1 - 6 residual .. 1 + 4 residual), widened by
+ * 1/32, by the uncertainty of its centre (5 residuals at 32 samples,
+ * falling as 1 / sqrt(n)) and by the binning centre's lag (at most 1/32 of
+ * the radius), within the widest band, 1/8 to 7/4. A sphere with 1 % noise
+ * narrows to about 0.84..1.1 radii by 1,000 samples; an elongated ellipsoid keeps the
+ * widest (a 3:3:1 one spans 0.4 to 1.2 radii of its sphere fit). A run of
+ * IFIT_ENG_GATE_RUN gated samples in a row is not a spike but a wrong
+ * anchor (a short arc fitted early) or a changed field: from then on the
+ * gate takes every sample until one falls inside the band again, so at
+ * most IFIT_ENG_GATE_RUN samples of a stretch are lost. Samples of auto
  * against its planar fallback anchor, and host collections (`feed`: for
  * verification every sample counts) are not gated.
+ *
+ * Warm-up. Samples before the first anchor pass no gate, and one spike
+ * among them costs the fit degrees. So a sensor collection's sums start
+ * over at its first IFIT_ENG_WARM_UPS estimates the gate follows (normally
+ * at 32 and 64 samples): the first 32 find an anchor, the next 32 are
+ * gated against it and give a second one a spike before it cannot have
+ * pulled, and the sums proper start behind that. A target of N samples
+ * therefore takes N + IFIT_ENG_WARM_UP_N. If no such estimate has come by
+ * IFIT_ENG_WARM_UP_N samples (auto against a planar anchor, or the board
+ * held still), the warm-up ends and the samples so far stay.
  *
  * Portable C99: no Arduino headers, no heap, no static state.
  */
@@ -130,14 +144,18 @@ const char *ifit_engine_hint_name(uint8_t hint);
 
 /* Samples between two running estimates: at 50 Hz about 0.6 s. */
 #define IFIT_ENG_ESTIMATE_EVERY 32u
-/* The centre the samples are binned against follows the estimate past 1/8
- * of the radius; the bins are cleared past 1/2 of it from the drift point. */
-#define IFIT_ENG_MOVE_DIV  8
+/* The centre the samples are binned against follows the estimate past 1/32
+ * of the radius (the gate's band allows for that lag); the bins are
+ * cleared past 1/2 of it from the drift point. */
+#define IFIT_ENG_MOVE_DIV  32
 #define IFIT_ENG_CLEAR_DIV 2
-/* The outlier gate's band is 1/4 to 7/4 anchor radii (a 3:3:1 ellipsoid
- * spans 0.4 to 1.2 of its sphere fit's radius, and an early centre may be
- * off by a tenth); its longest run: */
+/* The outlier gate's longest run: */
 #define IFIT_ENG_GATE_RUN 8u
+/* A sensor collection's warm-up: its sums start over at its first
+ * IFIT_ENG_WARM_UPS estimates the gate follows, if they come by
+ * IFIT_ENG_WARM_UP_N samples (normally at 32 and 64 samples). */
+#define IFIT_ENG_WARM_UPS 2u
+#define IFIT_ENG_WARM_UP_N (2u * IFIT_ENG_ESTIMATE_EVERY)
 
 /* Fields are read-only for callers: change them only through the calls.
  * The small ones come first (cheap to reach on AVR), the sums last. */
@@ -156,6 +174,9 @@ typedef struct {
   float        residual;   /* residual_rms of the latest estimate (after stop: of the
                               result); negative: none yet */
   uint8_t      gate_run;   /* outliers gated in a row, up to IFIT_ENG_GATE_RUN */
+  uint8_t      gate_lo;    /* the gate's band about the anchor, 1/64 of anchor_r */
+  uint8_t      gate_hi;
+  uint8_t      warming;    /* the warm-up's starts over still to come */
   ifit_cov     cov;        /* bins hit since the anchor was set */
   ifit_moments mom;        /* exact sums of the samples taken */
 } ifit_engine;
