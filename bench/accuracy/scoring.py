@@ -65,9 +65,14 @@ def score_method(method: Method, samples: np.ndarray, truth: Truth) -> Score:
 
 
 def run_trial(case: Case, seed: int, methods: Sequence[Method]) -> Trial:
-    s = case.generate(seed)
-    scores = {m.name: score_method(m, s.mag, s.truth) for m in methods}
-    return Trial(case, seed, true_coverage(s), scores)
+    """Every method on the case's recording of `seed`: the case's n samples, which each
+    method fits, behind the longest warm-up a method takes (the board's: a sensor
+    collection of n samples first takes that many more, which only find its gate's
+    anchor). Coverage is that of the n samples."""
+    extra = max((m.warm_up for m in methods), default=0)
+    s = case.generate(seed, extra)
+    scores = {m.name: score_method(m, s.mag[extra - m.warm_up :], s.truth) for m in methods}
+    return Trial(case, seed, true_coverage(s, extra), scores)
 
 
 # ---- summaries --------------------------------------------------------------

@@ -139,9 +139,24 @@ class Case:
             outliers=f.outliers,
         )
 
-    def generate(self, seed: int) -> synth.Synthetic:
-        return synth.generate(self.options(seed))
+    def generate(self, seed: int, lead_in: int = 0) -> synth.Synthetic:
+        """The recording of `seed`, behind `lead_in` more samples of the same truth and
+        kind (from their own generator: the case's n samples stay what they were)."""
+        main = synth.generate(self.options(seed))
+        if lead_in == 0:
+            return main
+        t = main.truth
+        lead = synth.generate(replace(
+            self.options(seed + LEAD_IN_SEED), n=lead_in,
+            soft_iron=tuple(t.soft_iron.ravel().tolist()), hard_iron=tuple(t.b.tolist()),
+        ))
+        return synth.Synthetic(
+            np.vstack([lead.mag, main.mag]), np.vstack([lead.accel, main.accel]),
+            np.concatenate([lead.heading_deg, main.heading_deg]), t,
+        )
 
+
+LEAD_IN_SEED = 1_000_000  # the lead-in of seed s is drawn from seed s + this
 
 _SHORT_COVERAGE = {"sphere": "sphere", "hemisphere": "hemi", "band": "band", "yaw": "yaw"}
 
@@ -186,10 +201,11 @@ def one_at_a_time(factor: str) -> list[Case]:
     return sorted(chosen, key=lambda c: LEVELS[factor].index(c.factors.level(factor)))
 
 
-def true_coverage(s: synth.Synthetic) -> float:
-    """Fraction of the 72 direction bins the samples hit, calibrated with the truth."""
+def true_coverage(s: synth.Synthetic, skip: int = 0) -> float:
+    """Fraction of the 72 direction bins the samples after the first `skip` hit,
+    calibrated with the truth."""
     t = s.truth
-    h = (s.mag - t.b) @ np.linalg.inv(t.a).T
+    h = (s.mag[skip:] - t.b) @ np.linalg.inv(t.a).T
     return coverage.coverage_fraction(h)
 
 

@@ -80,6 +80,9 @@ class Method:
     name: str  # the table's row label
     fit: Callable[[np.ndarray], Outcome]
     summary: str  # one line for the report
+    # samples it takes before those every method fits: the board's warm-up (a sensor
+    # collection's first samples find the outlier gate's anchor, then are dropped)
+    warm_up: int = 0
 
 
 def checked_samples(samples: np.ndarray) -> np.ndarray:
@@ -382,17 +385,20 @@ def ml_lm(samples: np.ndarray) -> Outcome:
     return _finished(ell.w / (radius * spread), centre - ell.offset * spread)
 
 
+WARM_UP = core.ENG_WARM_UP_N
 METHODS: tuple[Method, ...] = (
     Method("ironfit-full", lambda s: ironfit_core(s, "full"),
-           "ours: board's intake (outlier gate), C core, float32, full"),
+           "ours: board's intake (warm-up, outlier gate), C core, float32, full", WARM_UP),
     Method("ironfit-auto", lambda s: ironfit_core(s, "auto"),
-           "ours: board's intake (outlier gate), C core, float32, auto"),
+           "ours: board's intake (warm-up, outlier gate), C core, float32, auto", WARM_UP),
     Method("ironfit-als", lambda s: ironfit_core(s, "full", als=True),
-           "ours: as ironfit-full, core built with IFIT_ALS (noise-bias correction), float32"),
+           "ours: as ironfit-full, core built with IFIT_ALS (noise-bias correction), float32",
+           WARM_UP),
     Method("ironfit-als-auto", lambda s: ironfit_core(s, "auto", als=True),
-           "ours: as ironfit-auto, core built with IFIT_ALS: the Mega firmware's default"),
+           "ours: as ironfit-auto, core built with IFIT_ALS: the Mega firmware's default",
+           WARM_UP),
     Method("ironfit-als+gn", ironfit_als_gn,
-           "ours: ALS on the same sums in f64, then Gauss-Newton from the sums"),
+           "ours: ALS on the same sums in f64, then Gauss-Newton from the sums", WARM_UP),
     Method("lg-tutorial", lg_tutorial, "Li-Griffiths k=4 as the 2018 tutorial, float64"),
     Method("eig10", eig10, "NXP / MotionCal 10-element eigen fit, float64"),
     Method("minmax", minmax, "per-axis min/max offset and scale (Arduino examples)"),
