@@ -5,7 +5,7 @@
 #   make test-sim     pytest host_tools/tests/test_simulator*.py (builds both)
 #   make bench-sim    simulated seconds per wall second, Uno and Mega
 #   make test-e2e     the ironfit firmware on the simulated board through the host
-#                     tools (host_tools/tests/test_e2e_*.py); E2E_BOARDS="uno mega"
+#                     tools (host_tools/tests/test_e2e_*.py) on both boards; E2E_BOARDS=uno
 
 SIM_BUILD   := $(BUILD)/sim
 SIM_BIN     := $(SIM_BUILD)/ironfit-sim
@@ -41,9 +41,10 @@ bench-sim: $(SETUP_STAMP) $(SIM_BIN) $(SIM_TESTFW)
 TEST_TARGETS  += test-sim
 BENCH_TARGETS += bench-sim
 
-# End to end on the Uno (the board with the tightest flash and RAM);
-# E2E_BOARDS="uno mega" runs both.
-E2E_BOARDS   ?= uno
+# End to end on both boards: the Uno (the tightest flash and RAM) and the
+# Mega (its image has the noise-bias correction); E2E_BOARDS=uno runs one
+# (about 2 of the 4 minutes).
+E2E_BOARDS   ?= uno mega
 E2E_FW_DIR   ?= $(AVR_BUILD)
 # test_e2e_als.py runs both firmwares (the Mega's has the noise-bias correction)
 # and the Uno's ironfit-als image.
