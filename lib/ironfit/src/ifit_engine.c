@@ -101,16 +101,6 @@ static IFIT_NOINLINE uint16_t trunc_u16(float y) {
   return m;
 }
 
-/* A successful estimate r of `model`, if its centre (b, counts) and radius
- * (field) round into range. The bins restart when the model changed, or
- * the centre (in x-y only for a planar anchor: both z are 0) or the radius
- * has drifted more than 1/IFIT_ENG_CLEAR_DIV of anchor_r from the drift
- * point (drift_c, anchor_r). The centre the samples are binned against
- * (anchor_c) follows the estimate more closely: whenever it is more than
- * 1/IFIT_ENG_MOVE_DIV of anchor_r away. When it moves and the bins have
- * grown since the drift point was set, the estimate becomes the drift point:
- * its drift so far came with new directions (the estimate learning during
- * a sweep); drift without new directions (a magnet added) adds up. */
 /* The gate's band (ifit_engine.h, "Outlier gate") after an estimate of
  * radius (counts) and residual (RMS of (|h|^2 - 1) / 2, about the spread
  * of |h|) whose centre is within 1/IFIT_ENG_MOVE_DIV of anchor_r from the
@@ -135,6 +125,17 @@ IFIT_AFTER_FP static IFIT_NOINLINE void set_band(ifit_engine *e, uint16_t radius
 }
 typedef char ifit_eng_check_band[64 / IFIT_ENG_MOVE_DIV == 2 ? 1 : -1];
 
+/* A successful estimate r of `model`, if its centre (b, counts) and radius
+ * (field) round into range. The bins restart when the model changed, or
+ * the centre (in x-y only for a planar anchor: both z are 0) or the radius
+ * has drifted more than 1/IFIT_ENG_CLEAR_DIV of anchor_r from the drift
+ * point (drift_c, anchor_r). The centre the samples are binned against
+ * (anchor_c) follows the estimate more closely: whenever it is more than
+ * 1/IFIT_ENG_MOVE_DIV of anchor_r away. When it moves and the bins have
+ * grown since the drift point was set, the estimate becomes the drift point:
+ * its drift so far came with new directions (the estimate learning during
+ * a sweep); drift without new directions (a magnet added) adds up. Then
+ * the gate's band follows the estimate (set_band). */
 IFIT_AFTER_FP static IFIT_NOINLINE void update_anchor(ifit_engine *e, const ifit_result *r,
                                                      uint8_t model) {
   const float *v = r->b;  /* b[0..2], field: consecutive in ifit_result */
