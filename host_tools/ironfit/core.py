@@ -322,6 +322,7 @@ class EngineRun:
     sums: MomentSums  # the exact sums of the samples taken
     gated: tuple[int, ...]  # rows the outlier gate kept out (sensor collections only)
     dropped: int  # rows the warm-up took and dropped (sensor collections: ENG_WARM_UP_N)
+    rows: tuple[int, ...]  # the rows in the sums, in order
 
     @property
     def taken(self) -> int:
@@ -345,10 +346,15 @@ def engine_collect(
     lib.ifit_engine_init(ref)
     if lib.ifit_engine_start(ref, MODEL_CODES[model], target, ENG_SOURCES[source]) != ENG_OK:
         raise ValueError(f"the engine refused model {model!r} from {source!r}")
-    add, gated, fed = lib.ifit_engine_add, [], 0
+    add, gated, rows, fed = lib.ifit_engine_add, [], [], 0
     for row, (x, y, z) in enumerate(as_int16_samples(samples).tolist()):
         status = add(ref, x, y, z, 0)
         fed = row + 1
+        n = engine.mom.n
+        if n == 0:
+            rows.clear()  # the warm-up started the sums over
+        elif n == len(rows) + 1:
+            rows.append(row)  # taken
         if status == ENG_TARGET:
             break  # the target, or full sums (65,535 samples): the board stops there too
         if status == ENG_GATED:
@@ -356,8 +362,9 @@ def engine_collect(
     out = Result()
     work = ctypes.create_string_buffer(ENG_FIT_WORK_BYTES)
     lib.ifit_engine_stop(ref, ctypes.byref(out), work)
-    taken = int(engine.mom.n)
-    return EngineRun(out, sums_of(engine.mom), tuple(gated), fed - taken - len(gated))
+    sums = sums_of(engine.mom)
+    assert sums.n == len(rows), "the engine's count and the rows taken disagree"
+    return EngineRun(out, sums, tuple(gated), fed - len(rows) - len(gated), tuple(rows))
 
 
 def fit(

@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 import re
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -75,6 +75,10 @@ class Samples:
     def values(self) -> np.ndarray:
         """n x 3 samples in input units (raw times scale)."""
         return self.raw * self.scale
+
+    def subset(self, rows: list[int]) -> Samples:
+        """These samples' rows `rows` (0-based, in that order)."""
+        return replace(self, raw=self.raw[rows], lines=self.lines[rows])
 
     def raw_int16(self, needed_by: str = "the C engine") -> np.ndarray:
         """The raw samples as int64 after checking they are int16 counts (for exact sums)."""

@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from ironfit import commands, synth
+from ironfit import commands, metrics, synth
 from ironfit.status import Status
 
 FIT_KEYS = {"status", "message", "model", "A_inv", "b", "field", "n", "residual_rms", "coverage"}
@@ -109,6 +109,36 @@ def test_fit_als_is_the_megas_fit_with_either_engine(cli, tmp_path):
     assert "numpy engine with ALS, 1500 samples" in cli("fit", "rec.csv", "--als").out
 
 
+@pytest.mark.usefixtures("core_lib", "core_als_lib")
+def test_fit_gate_keeps_the_spikes_out_as_the_board_does(cli, tmp_path):
+    # 1 % of the samples carry a spike of 1..3 x the field (the e2e spike recording)
+    truth = cli("synth", "spiky.csv", "-n", "3000", "--seed", "25", "--outliers", "0.01",
+                "--json").json()
+
+    def error_deg(obj: dict) -> float:
+        return metrics.worst_direction_error_deg(
+            np.array(obj["A_inv"]), np.array(obj["b"]), np.array(truth["A"]),
+            np.array(truth["b"]))
+
+    every = cli("fit", "spiky.csv", "--model", "full", "--json").json()
+    assert "gate" not in every
+    runs = {
+        (engine, als): cli("fit", "spiky.csv", "--model", "full", "--gate", "--engine", engine,
+                           *(("--als",) if als else ()), "--json")
+        for engine in ("numpy", "c") for als in (False, True)
+    }
+    assert all(r.code == 0 for r in runs.values()), [r.err for r in runs.values()]
+    for run in runs.values():
+        obj = run.json()
+        gate = obj["gate"]
+        assert gate["dropped"] == 64 and gate["gated"] >= 15  # of 30 spikes
+        assert gate["taken"] == obj["n"] == 3000 - 64 - gate["gated"]
+        assert error_deg(obj) < 0.2
+    assert error_deg(every) > 10 * error_deg(runs["numpy", False].json())
+    text = cli("fit", "spiky.csv", "--gate").out
+    assert "spikes kept out, the warm-up's 64 first samples dropped" in text
+
+
 def test_synth_json_is_the_truth(cli, tmp_path):
     run = cli("synth", "r.csv", "-n", "20", "--json", "--hard-iron", "1,2,3")
     obj = run.json()
@@ -179,6 +209,7 @@ def test_fit_failures_give_their_code(cli, tmp_path, code):
         ("1,2,3\n", ("--scale", "-2"), "--scale"),
         ("1,2.5,3\n", ("--engine", "c"), "bad.csv:1: the C engine needs integer int16"),
         ("1,2.5,3\n", ("--als",), "bad.csv:1: --als (exact moment sums) needs integer int16"),
+        ("1,2.5,3\n", ("--gate",), "bad.csv:1: --gate (the board's engine) needs integer int16"),
     ],
 )
 def test_bad_input_is_exit_2_with_the_line(cli, tmp_path, content, args, where):

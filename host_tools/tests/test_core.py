@@ -301,6 +301,11 @@ def test_engine_collection_gates_spikes_for_the_sensor_only():
     assert (host.taken, host.gated, host.dropped) == (2000, (), 0)
     assert sensor.dropped == core.ENG_WARM_UP_N  # the warm-up found the anchor
     assert sensor.taken + len(sensor.gated) + sensor.dropped == 2000
+    # the rows summed: after the warm-up, the gated ones left out
+    expected = [r for r in range(core.ENG_WARM_UP_N, 2000) if r not in set(sensor.gated)]
+    assert list(sensor.rows) == expected
+    assert moments.moment_sums(spiky.mag[list(sensor.rows)]) == sensor.sums
+    assert host.rows == tuple(range(2000))
     spikes = set(np.flatnonzero((spiky.mag != clean.mag).any(axis=1)).tolist())
     assert len(spikes) == spiky.truth.outlier_samples == 20
     assert set(sensor.gated) <= spikes  # no clean sample lost

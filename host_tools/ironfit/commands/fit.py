@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import argparse
-from dataclasses import replace
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -23,7 +23,9 @@ Engines: numpy (float64 reference, from the samples) or c (the board's float32
 core, from exact moment sums; needs `make core-lib` and integer int16 counts,
 at most 65,535 samples). Results are in input units: file values times --scale.
 --als removes the noise bias first (adjusted least squares, as the Mega
-firmware does; int16 counts with either engine).
+firmware does; int16 counts with either engine). --gate first keeps out what
+the board's sensor collection would (its warm-up and outlier gate: spikes),
+then fits the rest (int16 counts; needs `make core-lib`).
 
 Exit status: 0 ok, 1 the fit failed (status says why), 2 bad usage or input.
 """
@@ -54,6 +56,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="remove the noise bias first (adjusted least squares: the Mega firmware's fit; "
         "needs int16 counts)",
     )
+    parser.add_argument(
+        "--gate",
+        action="store_true",
+        help="keep out the samples the board's sensor collection would (its warm-up and "
+        "outlier gate: docs/MODELS.md, 'Outlier gate'), then fit the rest; needs int16 counts",
+    )
     parser.add_argument("--json", action="store_true", help="print one JSON object (docs/CLI.md)")
     parser.add_argument(
         "--align",
@@ -74,22 +82,49 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
 
 
+@dataclass(frozen=True)
+class Gate:
+    """--gate: what the board's sensor collection of the recording kept out."""
+
+    gated: int  # samples its outlier gate refused (spikes)
+    dropped: int  # samples its warm-up took first and dropped
+    taken: int  # samples fitted
+
+    def to_json(self) -> dict[str, int]:
+        return {"gated": self.gated, "dropped": self.dropped, "taken": self.taken}
+
+
 def fit_file(
-    path: str, columns: str | None, scale: float, model: str, engine: str, noise_bias: bool = False
-) -> FitResult:
-    """The fit of one recording; InputError or CoreLibraryError if it cannot be attempted.
+    path: str,
+    columns: str | None,
+    scale: float,
+    model: str,
+    engine: str,
+    noise_bias: bool = False,
+    gate: bool = False,
+) -> tuple[FitResult, Gate | None]:
+    """The fit of one recording, and with `gate` what the board's intake kept out;
+    InputError or CoreLibraryError if it cannot be attempted.
 
     `noise_bias`: remove it first (ALS), as the firmware built with IFIT_ALS does.
     """
     samples = csvio.read_samples(path, columns, scale)
+    kept: Gate | None = None
+    if gate:
+        from .. import core  # the board's engine, the shared library
+
+        run = core.engine_collect(samples.raw_int16("--gate (the board's engine)"), model,
+                                  als=noise_bias)
+        kept = Gate(len(run.gated), run.dropped, run.taken)
+        samples = samples.subset(list(run.rows))
     if engine == "c":
         from .. import core  # loads the shared library only when asked for
 
-        return core.fit(samples.raw_int16(), model, samples.scale, als=noise_bias)
+        return core.fit(samples.raw_int16(), model, samples.scale, als=noise_bias), kept
     if noise_bias:
         raw = samples.raw_int16("--als (exact moment sums)")
-        return _scaled(als.board_reference(raw, model), samples.scale)
-    return reference.fit(samples.values, model)
+        return _scaled(als.board_reference(raw, model), samples.scale), kept
+    return reference.fit(samples.values, model), kept
 
 
 def _scaled(result: FitResult, scale: float) -> FitResult:
@@ -106,7 +141,9 @@ def run(args: argparse.Namespace) -> Outcome:
     try:
         # --align: the accelerometer columns are checked before any fit is attempted.
         accel = csvio.read_accel(args.file, args.accel_columns) if args.align else None
-        result = fit_file(args.file, args.columns, args.scale, args.model, args.engine, args.als)
+        result, kept = fit_file(
+            args.file, args.columns, args.scale, args.model, args.engine, args.als, args.gate
+        )
     except InputError as exc:
         return _refused(args, BAD_INPUT, str(exc))
     except CoreLibraryError as exc:
@@ -114,6 +151,12 @@ def run(args: argparse.Namespace) -> Outcome:
     data = {**result.to_json(), **_context(args)}
     notes = [] if result.ok else [f"ironfit fit: {result.status}: {result.message}"]
     text = summary(result, args.scale, args.als)
+    if kept is not None:
+        data["gate"] = kept.to_json()
+        text += (
+            f"\n  gate: {kept.gated} spikes kept out, the warm-up's {kept.dropped} first samples "
+            f"dropped, {kept.taken} fitted (as the board's sensor collection)"
+        )
     exit_code = EXIT_OK if result.ok else EXIT_FIT_FAILED
     if accel is not None and result.ok:
         data["alignment"], line = alignment_of(args, result, accel)
