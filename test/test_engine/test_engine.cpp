@@ -668,6 +668,41 @@ TEST(EngineGate, TheWarmUpKeepsEarlySpikesOutOfTheSums) {
   }
 }
 
+TEST(EngineGate, AYawTurnFirstThenTiltsLosesNoSample) {
+  // The board first turned level (a ring of 1,500 samples: the field at 60
+  // degrees dip), then through every direction. The first estimate comes
+  // when the tilts begin: it fits the ring's many samples well, but not the
+  // tilts, so the band stays wide until half the directions were seen and
+  // narrows only as the rest come in. Every sample is taken (a band set from
+  // the sample count alone gated tilts here).
+  const auto truth = make_truth(2000.0, 1.0, kCentre);
+  std::mt19937 rng(81);
+  std::normal_distribution<double> noise(0.0, 10.0);  // 0.5 %
+  std::uniform_real_distribution<double> yaw(0.0, 2.0 * 3.14159265358979);
+  std::vector<Sample> v;
+  for (int i = 0; i < 1500; i++) {
+    const double p = yaw(rng), h[3] = {0.5 * std::cos(p), 0.5 * std::sin(p), -0.866};
+    int16_t m[3];
+    for (int k = 0; k < 3; k++) {
+      double x = truth.b[k] + noise(rng);
+      for (int j = 0; j < 3; j++) x += truth.a[k][j] * h[j];
+      m[k] = static_cast<int16_t>(std::lround(x));
+    }
+    v.push_back({m[0], m[1], m[2]});
+  }
+  const auto tilts = make_samples(truth, 1500, 10.0, 82);
+  v.insert(v.end(), tilts.begin(), tilts.end());
+  for (uint8_t model : {IFIT_MODEL_FULL, IFIT_MODEL_AUTO}) {
+    ifit_engine e;
+    ifit_engine_init(&e);
+    ASSERT_EQ(ifit_engine_start(&e, model, 0, IFIT_ENG_SRC_SENSOR), IFIT_ENG_OK);
+    for (size_t i = 0; i < v.size(); i++) {
+      ASSERT_EQ(ifit_engine_add(&e, v[i].x, v[i].y, v[i].z, 0), IFIT_ENG_OK) << i;
+    }
+    EXPECT_EQ(e.mom.n, v.size());  // no warm-up: no anchor by its end (the ring is coplanar)
+  }
+}
+
 TEST(EngineGate, AutoDoesNotGateAgainstAPlaneFittedToAFirstTilt) {
   // The board is first tilted about one axis (the seed recording starts so): its
   // first samples lie on an arc in one plane, the sphere fit finds them coplanar and

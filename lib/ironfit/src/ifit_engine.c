@@ -104,24 +104,35 @@ static IFIT_NOINLINE uint16_t trunc_u16(float y) {
 /* The gate's band (ifit_engine.h, "Outlier gate") after an estimate of
  * radius (counts) and residual (RMS of (|h|^2 - 1) / 2, about the spread
  * of |h|) whose centre is within 1/IFIT_ENG_MOVE_DIV of anchor_r from the
- * anchor's (update_anchor sees to it): the estimate's own band, |h| within
- * 1 - 6 residual .. 1 + 4 residual (|h|^2 within 1 +- 8 residual, and
- * wider), widened by 1/32 and by the uncertainty of its centre, then by
- * that 1/32 of anchor_r; in 64ths of the anchor's radius, and within the
- * widest band, 8..112. */
+ * anchor's (update_anchor sees to it). In 64ths of anchor_r, within the
+ * widest band (8..112): the estimate's radius +- (4 spreads, the spreads
+ * its centre is unsure by, 1/32 of its radius, and the binning centre's
+ * lag, 2). */
 IFIT_AFTER_FP static IFIT_NOINLINE void set_band(ifit_engine *e, uint16_t radius, float residual) {
-  /* the estimate's radius in 64ths of anchor_r: 32..96 (past 1/2 the bins clear
-   * and anchor_r is the estimate's) */
-  const uint8_t k = (uint8_t)(((uint32_t)radius << 6) / e->anchor_r);
-  const float kf = (float)k, rk = residual * kf;
-  /* the estimate's centre is unsure by 5 spreads at 32 samples, falling as
-   * 1 / sqrt(n): 5 sqrt(32 / n) = sqrt(800 / n) */
-  const float t = (0.03125f + sqrtf(800.0f / (float)e->mom.n) * residual) * kf + 2.0f;
-  const float below = 6.0f * rk + t, above = 4.0f * rk + t;  /* 64ths; NaN: the widest */
-  const uint8_t a = below < 128.0f ? (uint8_t)trunc_u16(below) : 128u;
-  const uint8_t c = above < 128.0f ? (uint8_t)trunc_u16(above) : 128u;
-  e->gate_lo = (uint8_t)(a + 9u <= k ? k - 1u - a : 8u);
-  e->gate_hi = (uint8_t)(k + c < 111u ? k + 1u + c : 112u);
+  uint8_t lo = 8u, hi = 112u, hint;
+  /* until the bins say half the directions were seen, the widest band: an
+   * estimate from a ring (a yaw turn first) fits it well but not the tilts */
+  const float cov = fraction_of(e, &hint);
+  if (cov >= 0.5f) {
+    /* the estimate's radius: 32..96 (past 1/2 the bins clear, and anchor_r
+     * is then the estimate's) */
+    const uint8_t k = (uint8_t)(((uint32_t)radius << 6) / e->anchor_r);
+    const float kf = (float)k;
+    /* the centre is unsure by 5 spreads at 32 samples, falling as 1 /
+     * sqrt(n) (5 sqrt(32 / n) = sqrt(800 / n)), and by 4 more at half the
+     * bins seen, none at all of them (NaN: the widest band) */
+    const float w = (12.0f - ldexpf(cov, 3) + sqrtf(800.0f / (float)e->mom.n)) * residual * kf +
+                    ldexpf(kf, -5) + 2.0f;
+    const uint8_t a = w < 128.0f ? (uint8_t)trunc_u16(w) : 128u;
+    if (a + 9u <= k) {
+      lo = (uint8_t)(k - 1u - a);
+    }
+    if (k + a < 111u) {
+      hi = (uint8_t)(k + 1u + a);
+    }
+  }
+  e->gate_lo = lo;
+  e->gate_hi = hi;
 }
 typedef char ifit_eng_check_band[64 / IFIT_ENG_MOVE_DIV == 2 ? 1 : -1];
 
@@ -255,7 +266,7 @@ static IFIT_NOINLINE uint8_t gating(const ifit_engine *e) {
 /* The warm-up (ifit_engine.h, "Outlier gate"), after an estimate: while
  * it lasts, an estimate the gate follows drops the sums it came from (their
  * samples passed no gate, or one about an anchor a spike may have pulled). */
-static IFIT_NOINLINE void warm_up(ifit_engine *e) {
+static void warm_up(ifit_engine *e) {
   const uint16_t n = e->mom.n;
   if (e->warming != 0u && gating(e) && n <= IFIT_ENG_WARM_UP_N) {
     memset(&e->mom, 0, sizeof e->mom);  /* what ifit_mom_init does */

@@ -70,11 +70,12 @@
  * anchor's centre, gate_lo..gate_hi 64ths of anchor_r, is a spike (a
  * glitch, a magnet passing by), not the field: it is not taken
  * (IFIT_ENG_GATED). Each estimate sets the band (ifit_engine.c, set_band):
- * its own spread (|h| within 1 - 6 residual .. 1 + 4 residual), widened by
- * 1/32, by the uncertainty of its centre (5 residuals at 32 samples,
- * falling as 1 / sqrt(n)) and by the binning centre's lag (at most 1/32 of
- * the radius), within the widest band, 1/8 to 7/4. A sphere with 1 % noise
- * narrows to about 0.84..1.1 radii by 1,000 samples; an elongated ellipsoid keeps the
+ * the widest, 1/8 to 7/4, until half the bins are hit; then its own spread
+ * (4 residuals), widened by 1/32, by the uncertainty of its centre (5
+ * residuals at 32 samples, falling as 1 / sqrt(n), and 4 more at half the
+ * bins, none at all) and by the binning centre's lag (at most 1/32 of the
+ * radius), within the widest band. A sphere with 1 % noise
+ * narrows to about 0.88..1.12 radii by 1,000 samples; an elongated ellipsoid keeps the
  * widest (a 3:3:1 one spans 0.4 to 1.2 radii of its sphere fit). A run of
  * IFIT_ENG_GATE_RUN gated samples in a row is not a spike but a wrong
  * anchor (a short arc fitted early) or a changed field: from then on the
