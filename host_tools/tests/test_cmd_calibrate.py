@@ -109,6 +109,16 @@ def test_progress_lines_are_shown_and_progress_restored(cli):
     assert "/150 samples | coverage" in run.err
 
 
+def test_progress_says_when_the_warm_up_starts_the_count_over():
+    # at 50 Hz, a `p` line every 25 samples: the sums start over at 32 and 64
+    view = calibrate.ProgressView(1000)
+    texts = [view.text(parse_line(f"p n={n} cov=0.1000 res=- hint=-z gated=0"))
+             for n in (25, 18, 11, 36, 61)]
+    warm = [calibrate.WARM_UP_NOTE in t for t in texts]
+    assert warm == [False, True, True, False, False]
+    assert texts[1].startswith("[") and "18/1000 samples" in texts[1]
+
+
 def test_progress_text_counts_the_gated_spikes():
     line = parse_line("p n=120 cov=0.5000 res=- hint=-z gated=3")
     assert calibrate.progress_text(line, 300).endswith("least covered: -z | 3 spikes kept out")

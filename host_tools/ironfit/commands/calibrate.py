@@ -232,6 +232,24 @@ def fit_from_event(board: Board, event: Line, requested: str) -> BoardFit:
 # ---- the collection ---------------------------------------------------------------------
 
 
+WARM_UP_NOTE = " | warm-up: the count starts over (its first 64 samples find the centre)"
+
+
+class ProgressView:
+    """The status lines of one collection's `p` lines. A count lower than the last one's is
+    the board's warm-up starting its sums over (docs/MODELS.md, "Outlier gate"): said so."""
+
+    def __init__(self, target: int) -> None:
+        self.target = target
+        self.last_n = -1
+
+    def text(self, p: Line) -> str:
+        n = parse_int(p.fields.get("n", "0"), p.text)
+        restarted = n < self.last_n
+        self.last_n = n
+        return progress_text(p, self.target) + (WARM_UP_NOTE if restarted else "")
+
+
 def progress_text(p: Line, target: int) -> str:
     """`p n=N cov=C res=R hint=DIR [gated=G]` as a status line."""
     n = parse_int(p.fields.get("n", "0"), p.text)
@@ -291,6 +309,7 @@ def collect(board: Board, console: Console, model: str, target: int) -> BoardFit
             else "(Enter or Ctrl-C stops)"
         )
     )
+    view = ProgressView(target)
     try:
         while True:
             line = board.next_async(0.1)
@@ -299,7 +318,7 @@ def collect(board: Board, console: Console, model: str, target: int) -> BoardFit
                     console.end_status()
                     return fit_from_event(board, _cal_event(line), model)
                 if line.tag == "p":
-                    console.status(progress_text(line, target))
+                    console.status(view.text(line))
                 elif line.tag == "!":
                     console.note(f"board: {line.text[2:]}")
             if console.enter_pressed():
