@@ -22,7 +22,9 @@ namespace {
 const double kCentre[3] = {420.0, -310.0, 150.0};
 
 void feed(ifit_engine *e, const std::vector<Sample> &v) {
-  for (const Sample &s : v) ASSERT_EQ(ifit_engine_add(e, s.x, s.y, s.z, 0), IFIT_ENG_OK);
+  for (size_t i = 0; i < v.size(); i++) {
+    ASSERT_EQ(ifit_engine_add(e, v[i].x, v[i].y, v[i].z, 0), IFIT_ENG_OK) << "sample " << i;
+  }
 }
 
 // Scratch the solve borrows (ifit_engine_stop), as the device lends its idle line buffer.
@@ -653,9 +655,7 @@ TEST(EngineGate, TheWarmUpKeepsEarlySpikesOutOfTheSums) {
     ifit_engine e;
     ifit_engine_init(&e);
     ASSERT_EQ(ifit_engine_start(&e, IFIT_MODEL_SPHERE, 0, source), IFIT_ENG_OK);
-    for (size_t i = 0; i < v.size(); i++) {
-      ASSERT_EQ(ifit_engine_add(&e, v[i].x, v[i].y, v[i].z, 0), IFIT_ENG_OK) << i;
-    }
+    feed(&e, v);
     EXPECT_EQ(e.mom.n, source == IFIT_ENG_SRC_SENSOR ? 1000 - IFIT_ENG_WARM_UP_N : 1000);
     ifit_result r;
     ASSERT_EQ(ifit_engine_stop(&e, &r, work()), IFIT_ENG_OK);
@@ -696,9 +696,7 @@ TEST(EngineGate, AYawTurnFirstThenTiltsLosesNoSample) {
     ifit_engine e;
     ifit_engine_init(&e);
     ASSERT_EQ(ifit_engine_start(&e, model, 0, IFIT_ENG_SRC_SENSOR), IFIT_ENG_OK);
-    for (size_t i = 0; i < v.size(); i++) {
-      ASSERT_EQ(ifit_engine_add(&e, v[i].x, v[i].y, v[i].z, 0), IFIT_ENG_OK) << i;
-    }
+    feed(&e, v);
     EXPECT_EQ(e.mom.n, v.size());  // no warm-up: no anchor by its end (the ring is coplanar)
   }
 }

@@ -11,6 +11,7 @@ from typing import Any
 
 import numpy as np
 
+from ..core import ENG_WARM_UP_N  # a constant: the core library is not loaded
 from ..coverage import BOARD_COVERAGE_MIN
 from ..device import (
     Board,
@@ -232,7 +233,9 @@ def fit_from_event(board: Board, event: Line, requested: str) -> BoardFit:
 # ---- the collection ---------------------------------------------------------------------
 
 
-WARM_UP_NOTE = " | warm-up: the count starts over (its first 64 samples find the centre)"
+WARM_UP_NOTE = (
+    f" | warm-up: the count starts over (its first {ENG_WARM_UP_N} samples find the centre)"
+)
 
 
 class ProgressView:

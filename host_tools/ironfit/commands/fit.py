@@ -109,17 +109,15 @@ def fit_file(
     `noise_bias`: remove it first (ALS), as the firmware built with IFIT_ALS does.
     """
     samples = csvio.read_samples(path, columns, scale)
+    if gate or engine == "c":
+        from .. import core  # loads the shared library only when asked for
     kept: Gate | None = None
     if gate:
-        from .. import core  # the board's engine, the shared library
-
         run = core.engine_collect(samples.raw_int16("--gate (the board's engine)"), model,
                                   als=noise_bias)
         kept = Gate(len(run.gated), run.dropped, run.taken)
         samples = samples.subset(list(run.rows))
     if engine == "c":
-        from .. import core  # loads the shared library only when asked for
-
         return core.fit(samples.raw_int16(), model, samples.scale, als=noise_bias), kept
     if noise_bias:
         raw = samples.raw_int16("--als (exact moment sums)")
