@@ -296,12 +296,14 @@ def residual_rms_from_moments(mu_raw: np.ndarray, a_inv_w: np.ndarray, b_w: np.n
     return math.sqrt(max(ms, 0.0)) / 2.0
 
 
-def fit(sums: MomentSums, model: str = "full", noise_var: float | None = None) -> AlsFit:
+def fit(sums: MomentSums, model: str = "full", noise_var: float | None = None,
+        for_auto: bool = False) -> AlsFit:
     """ALS fit of `model` (sphere, axis, full) from the exact sums.
 
     `noise_var`: per-axis noise variance in counts^2 (a); None: ALS's own estimate,
     the bound (b), applied only if it is at most (NOISE_MAX_REL sigma)^2. A given
-    value above the bound is clipped to it.
+    value above the bound is clipped to it. `for_auto`: auto's branch rule
+    (reference.solve_scatter_3d).
     """
     if model not in MODELS:
         raise ValueError(f"unknown model {model!r}; expected one of {', '.join(MODELS)}")
@@ -316,16 +318,17 @@ def fit(sums: MomentSums, model: str = "full", noise_var: float | None = None) -
             return AlsFit(failed(status, model, ENGINE, mom.n), 0.0, 0.0, noise_var)
         bound = noise_var_bound(mom)
         if noise_var is None and bound > (NOISE_MAX_REL * mom.sigma) ** 2:
-            return AlsFit(_solve(mom, model, 0.0), 0.0, bound, None, noise_plausible=False)
+            return AlsFit(_solve(mom, model, 0.0, for_auto), 0.0, bound, None,
+                          noise_plausible=False)
         s2 = bound if noise_var is None else min(noise_var, bound)
-    return AlsFit(_solve(mom, model, s2), s2, bound, noise_var)
+    return AlsFit(_solve(mom, model, s2, for_auto), s2, bound, noise_var)
 
 
-def _solve(mom: ScaledMoments, model: str, s2: float) -> FitResult:
+def _solve(mom: ScaledMoments, model: str, s2: float, for_auto: bool) -> FitResult:
     """The reference's solve of the moments corrected by s2 (counts^2), in counts."""
     corrected = scatter(correct_moments(mom.mu, s2 / mom.sigma**2))
     try:
-        a_inv_w, b_w, field_w, branch = reference.solve_scatter_3d(corrected, model)
+        a_inv_w, b_w, field_w, branch = reference.solve_scatter_3d(corrected, model, for_auto)
     except reference.SolveError as err:
         return failed(err.status, model, ENGINE, mom.n)
     residual = residual_rms_from_moments(mom.mu, a_inv_w, b_w)
@@ -379,7 +382,7 @@ def board_reference(samples: np.ndarray, model: str = "auto") -> FitResult:
     sums = moment_sums(samples)
     if model != "auto":
         return _with_coverage(samples, fit(sums, model).result)
-    fits = [fit(sums, m).result for m in MODELS]
+    fits = [fit(sums, m, for_auto=True).result for m in MODELS]
     residuals = {r.model: (r.residual_rms if r.ok else 0.0) for r in fits}
     good = [r for r in fits if r.ok]
     chosen = min(good, key=reference.bic) if good else fits[-1]

@@ -306,23 +306,24 @@ class SolveError(Exception):
 
 
 def solve_scatter_3d(
-    scatter: np.ndarray, model: str
+    scatter: np.ndarray, model: str, for_auto: bool = False
 ) -> tuple[np.ndarray, np.ndarray, float, str]:
     """The 3-D solve of docs/MODELS.md (reduction, ridge, branch rule, ellipsoid checks) on
     a given 10 x 10 mean scatter matrix of w coordinates (D's column order).
 
+    `for_auto`: auto's branch rule (the Frobenius answer whenever it is an ellipsoid).
     Returns A_inv, b and field in w coordinates and the branch; SolveError(status) when
     there is no calibration. ironfit.als uses it on noise-corrected matrices, so both
     share one estimator.
     """
     try:
-        return _solve_scatter_3d(scatter, model)
+        return _solve_scatter_3d(scatter, model, for_auto)
     except _Failure as failure:
         raise SolveError(failure.status) from failure
 
 
 def _solve_scatter_3d(
-    scatter: np.ndarray, model: str
+    scatter: np.ndarray, model: str, for_auto: bool
 ) -> tuple[np.ndarray, np.ndarray, float, str]:
     t = _QUAD_MAP[model]
     s11 = t.T @ scatter[:6, :6] @ t
@@ -332,15 +333,17 @@ def _solve_scatter_3d(
     branch = BRANCH_LG
     if model in _C_FROBENIUS:
         frob = _quadric_3d(*_solve_reduced(s11, s12, s22, _C_FROBENIUS[model]), model)
-        if _is_ellipsoid(frob) and _outside_k4(frob):
+        # asked for by name, k = 4 (the tutorial's) wherever it reaches; auto takes the
+        # rotation-invariant normalisation whenever it gives an ellipsoid (docs/MODELS.md)
+        if _is_ellipsoid(frob) and (for_auto or _outside_k4(frob)):
             quad, branch = frob, BRANCH_FROBENIUS
     a_inv_w, b_w, field_w = _to_calibration(quad)
     return a_inv_w, b_w, field_w, branch
 
 
-def _solve_3d(data: _Data, model: str) -> tuple[_Calibration, str]:
+def _solve_3d(data: _Data, model: str, for_auto: bool) -> tuple[_Calibration, str]:
     frame = data.frame_3d
-    a_inv_w, b_w, field_w, branch = _solve_scatter_3d(data.scatter_3d, model)
+    a_inv_w, b_w, field_w, branch = _solve_scatter_3d(data.scatter_3d, model, for_auto)
     cal = _Calibration(
         a_inv=a_inv_w / frame.sigma,
         b=frame.centre + frame.sigma * b_w,
@@ -388,7 +391,7 @@ def _fit_model(
         if planar:
             cal, branch = _solve_planar(data.m), BRANCH_LG
         else:
-            cal, branch = _solve_3d(data, model)
+            cal, branch = _solve_3d(data, model, for_auto=reason == REASON_BIC)
     except _Failure as failure:
         return failed(failure.status, model, ENGINE, data.n, reason=reason)
     h = _calibrated(data.m, cal)

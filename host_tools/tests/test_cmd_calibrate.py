@@ -95,7 +95,7 @@ def test_ctrl_c_stops_and_solves(tmp_path):
     assert code == 0, err
     assert "cal start auto 0" in fake.commands and "cal stop" in fake.commands
     d = json.loads(out)
-    assert d["status"] == "ok" and d["n"] > 300 and d["branch"] == "lg"
+    assert d["status"] == "ok" and d["n"] > 300 and d["branch"] == "frobenius"
     assert "stopping: the board solves" in err
 
 
@@ -258,5 +258,5 @@ def test_on_a_terminal_enter_stops_and_it_asks_before_saving(tmp_path):
     os.close(term.master)
     assert proc.returncode == 0, term.seen
     assert "cal stop" in fake.commands and stored is not None
-    assert out.startswith("ok: model full (lg, bic), solved on the board")
+    assert out.startswith("ok: model full (frobenius, bic), solved on the board")
     assert "\x1b[K" in term.seen  # the line is cleared after each redraw

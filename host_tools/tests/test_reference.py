@@ -239,6 +239,21 @@ def test_auto_picks_the_model_the_data_support(opts, model, reason):
         assert min(bics, key=bics.get) == model
 
 
+def test_auto_takes_the_frobenius_answer_where_full_by_name_keeps_k4():
+    # docs/MODELS.md, "auto": inside the k = 4 set `full` is the tutorial's fit, auto's
+    # `full` the Frobenius one; with 20,000 samples at 3 % noise the latter's bias is less
+    errors = {"full": [], "auto": []}
+    for seed in range(3):
+        s = synth.generate(synth.SynthOptions(n=20_000, noise=0.03, axes=(1.5, 1.2, 1), seed=seed))
+        for model in errors:
+            r = reference.fit(s.mag, model)
+            assert r.ok and r.model == "full"
+            assert r.branch == ("frobenius" if model == "auto" else "lg")
+            errors[model].append(
+                metrics.worst_direction_error_deg(r.a_inv, r.b, s.truth.a, s.truth.b))
+    assert np.median(errors["auto"]) < 0.75 * np.median(errors["full"]), errors
+
+
 def test_auto_with_too_few_for_full_still_fits_sphere():
     r = reference.fit(sphere_points(15), "auto")
     assert r.ok and r.model in ("sphere", "axis")

@@ -446,15 +446,18 @@ TEST(FitInternals, FrobeniusConditionFromInvariants) {
   const float flat[IFIT_NV] = {1.0f / 9, 0, 1.0f / 9, 0, 0, 1, 0, 0, 0, -1};
   float neg[IFIT_NV];
   for (int i = 0; i < IFIT_NV; i++) neg[i] = -flat[i];
-  EXPECT_TRUE(ifit_quadric_outside_k4(flat));
-  EXPECT_TRUE(ifit_quadric_outside_k4(neg));
   // inside: a sphere and a 1.5:1.2:1 ellipsoid; not an ellipsoid: a hyperboloid
   const float sphere[IFIT_NV] = {1, 0, 1, 0, 0, 1, 0, 0, 0, -1};
   const float round[IFIT_NV] = {1 / 2.25f, 0, 1 / 1.44f, 0, 0, 1, 0, 0, 0, -1};
   const float hyper[IFIT_NV] = {1, 0, 1, 0, 0, -0.1f, 0, 0, 0, -1};
-  EXPECT_FALSE(ifit_quadric_outside_k4(sphere));
-  EXPECT_FALSE(ifit_quadric_outside_k4(round));
-  EXPECT_FALSE(ifit_quadric_outside_k4(hyper));
+  for (uint8_t any = 0; any < 2; any++) {
+    SCOPED_TRACE(any ? "auto's rule: any ellipsoid" : "by name: outside k = 4 only");
+    EXPECT_TRUE(ifit_quadric_frobenius_stands(flat, any));
+    EXPECT_TRUE(ifit_quadric_frobenius_stands(neg, any));
+    EXPECT_EQ(ifit_quadric_frobenius_stands(sphere, any), any);
+    EXPECT_EQ(ifit_quadric_frobenius_stands(round, any), any);
+    EXPECT_FALSE(ifit_quadric_frobenius_stands(hyper, any));
+  }
 }
 
 TEST(FitInternals, LinearAlgebraKernels) {
@@ -1015,7 +1018,9 @@ TEST(FitPredictedError, NoiseFreeIsNearZeroAFailureZeroAndAutoKeepsItsModels) {
   EXPECT_LT(r.error_deg, 0.05f);  // the rounding to counts alone
   ASSERT_NE(fit(synth::samples(t, 500, 0.003, rng, Pattern::kYaw), IFIT_MODEL_FULL, &r), IFIT_OK);
   EXPECT_EQ(r.error_deg, 0.0f);
-  // auto's error is that of the model it chose, solved alone
+  // auto's error is that of the model it chose, solved alone: the same
+  // number where both took the same branch, else (auto's Frobenius answer
+  // against the named model's Li-Griffiths one) about the same
   const double round[3] = {1, 1, 1};
   for (const Truth &u : {t, synth::make_truth(3000, round, synth::identity(), b)}) {
     const auto v = synth::samples(u, 800, 0.004, rng);
@@ -1023,6 +1028,34 @@ TEST(FitPredictedError, NoiseFreeIsNearZeroAFailureZeroAndAutoKeepsItsModels) {
     ASSERT_EQ(fit(v, IFIT_MODEL_AUTO, &a), IFIT_OK);
     ASSERT_EQ(fit(v, static_cast<ifit_model>(a.model), &alone), IFIT_OK);
     EXPECT_GT(a.error_deg, 0.0f);
-    EXPECT_EQ(a.error_deg, alone.error_deg) << int(a.model);
+    if (a.branch == alone.branch) {
+      EXPECT_EQ(a.error_deg, alone.error_deg) << int(a.model);
+    } else {
+      EXPECT_NEAR(a.error_deg, alone.error_deg, 0.05f * alone.error_deg) << int(a.model);
+    }
   }
+}
+
+TEST(FitAuto, TakesTheFrobeniusAnswerWhichHasLessNoiseBias) {
+  // docs/MODELS.md, "auto": on a round-ish ellipsoid (inside the k = 4 set)
+  // `full` by name is the tutorial's k = 4 fit, auto's `full` the Frobenius
+  // one; with many noisy samples (bias, not variance) the latter is closer
+  Rng rng(920);
+  const double s[3] = {1.5, 1.2, 1}, b[3] = {1200, -800, 300};
+  const Truth t = synth::make_truth(3000, s, synth::random_rotation(rng), b);
+  std::vector<double> by_name, by_auto;
+  for (int rep = 0; rep < 5; rep++) {
+    SCOPED_TRACE(rep);
+    const auto v = synth::samples(t, 20000, 0.03, rng);
+    ifit_result named, chosen;
+    ASSERT_EQ(fit(v, IFIT_MODEL_FULL, &named), IFIT_OK);
+    ASSERT_EQ(fit(v, IFIT_MODEL_AUTO, &chosen), IFIT_OK);
+    EXPECT_EQ(named.branch, IFIT_BRANCH_LG);
+    EXPECT_EQ(chosen.model, IFIT_MODEL_FULL);
+    EXPECT_EQ(chosen.branch, IFIT_BRANCH_FROBENIUS);
+    by_name.push_back(worst_direction_deg(named, t, rng));
+    by_auto.push_back(worst_direction_deg(chosen, t, rng));
+  }
+  EXPECT_LT(median(by_auto), 0.75 * median(by_name))
+      << median(by_auto) << " vs " << median(by_name);
 }

@@ -119,8 +119,10 @@ static int8_t scale_exponent(float sigma2) {
 
 /* The model's quadric in w coordinates, solved by the branch rule of
  * docs/MODELS.md and eigen-decomposed: for axis and full the Frobenius
- * answer stands only for an ellipsoid outside the k = 4 set; otherwise the
- * Li-Griffiths (or, for planar, Fitzgibbon) answer is solved and stands. */
+ * answer stands if it is an ellipsoid, and for a model asked for by name
+ * (not auto's, reason bic) only outside the k = 4 set, so that `full` is
+ * the tutorial's fit wherever k = 4 reaches; otherwise the Li-Griffiths
+ * (or, for planar, Fitzgibbon) answer is solved and stands. */
 /* Out of line, as are the stages it calls: inlined into solve_model,
  * their spill slots land past byte 63 of its 400-byte frame, where every
  * access costs the AVR 8 bytes of address arithmetic. */
@@ -138,7 +140,8 @@ IFIT_NOINLINE static ifit_status solve_quadric(const ifit_wmom *w, const ifit_re
       }
       break;
     }
-    if (st == IFIT_OK && ifit_quadric_outside_k4(work->quad.v)) {
+    if (st == IFIT_OK &&
+        ifit_quadric_frobenius_stands(work->quad.v, out->reason == IFIT_REASON_BIC)) {
       out->branch = IFIT_BRANCH_FROBENIUS;
       break;
     }

@@ -121,9 +121,10 @@ float ifit_error_deg(const ifit_reduced *r, const ifit_branch_work *work, float 
 /* Sign rule and eigen-decomposition into q; v may be q->v itself. */
 ifit_status ifit_quadric_eig(const float v[IFIT_NV], uint8_t dim, ifit_quadric *q);
 /* The Frobenius branch's condition on a 3-D quadric: an ellipsoid (Q
- * positive definite after the sign rule) with 4J - I^2 <= 0, i.e. outside
- * the set the k = 4 constraint admits. */
-uint8_t     ifit_quadric_outside_k4(const float v[IFIT_NV]);
+ * positive definite after the sign rule), and unless any_ellipsoid (auto's
+ * rule) one with 4J - I^2 <= 0, i.e. outside the set the k = 4 constraint
+ * admits. */
+uint8_t     ifit_quadric_frobenius_stands(const float v[IFIT_NV], uint8_t any_ellipsoid);
 
 /* The calibration into out->a_inv, b and field, in input units (w = (m -
  * c) / 2^k mapped back; for dim 2 the z row and column of a_inv stay as

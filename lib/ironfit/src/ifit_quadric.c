@@ -47,7 +47,7 @@ ifit_status ifit_quadric_eig(const float vin[IFIT_NV], uint8_t dim, ifit_quadric
   return IFIT_OK;
 }
 
-uint8_t ifit_quadric_outside_k4(const float v[IFIT_NV]) {
+uint8_t ifit_quadric_frobenius_stands(const float v[IFIT_NV], uint8_t any_ellipsoid) {
   IFIT_SAVES("r16", "r17");
   /* After the sign rule (trace > 0): Q positive definite if its Cholesky
    * factorisation goes through, and with I = trace and J the sum of the
@@ -56,7 +56,7 @@ uint8_t ifit_quadric_outside_k4(const float v[IFIT_NV]) {
    * on a candidate that is then discarded. */
   float q[IFIT_PK_SIZE(3)];
   const float trace = signed_copy(v, 3, q, IFIT_PK_SIZE(3));
-  if (trace * trace > 2.0f * ifit_sym_norm2(q, 3, 0)) {
+  if (!any_ellipsoid && trace * trace > 2.0f * ifit_sym_norm2(q, 3, 0)) {
     return 0;
   }
   return ifit_chol(q, 3);
