@@ -35,16 +35,22 @@ static uint8_t stream_due(ifit_device *dev, uint16_t now) {
 }
 
 /* Registers of the calibrated vector: A_inv and b as in ifit_record, then
- * the numbers of one sample. */
+ * the numbers of one sample. v takes the sample's place once k m - b is
+ * formed, so from there on they are the heading's registers
+ * (ifit_heading_regs: v and the accelerometer's sample its inputs). */
 #define V_AINV  0   /* 9 */
 #define V_B     9   /* 3 */
 #define V_SCALE 12  /* the field in uT for `s cal` lines, else 1 */
 #define V_K     13  /* counts at the calibration's full scale per count now */
+#define V_T     13  /* ... then, after the formula, the sample's time (ms, a uint32_t) */
 #define V_MAG   14  /* the sample, 3 */
+#define V_V     14  /* ... then v = scale A_inv (k m - b), 3 */
 #define V_ACC   17  /* the accelerometer's sample, 3 */
 #define V_D     20  /* k m - b, 3 */
-#define V_V     23  /* v = scale A_inv (k m - b), 3, then |v| */
-#define V_COUNT 27
+#define V_NORM  23  /* |v| */
+#define V_COUNT (V_V + IFIT_HEADING_REGS)
+typedef char ifit_dev_check_heading_regs[IFIT_HEADING_R_MAG == 0 && V_ACC == V_V + IFIT_HEADING_R_ACC &&
+                                                 V_ACC == V_MAG + 3 && V_NORM < 32 ? 1 : -1];
 
 /* v = s A_inv (k m - b) and v[3] = |v|: m in raw counts at the current full
  * scale, k the ratio of sensitivities that turns them into counts at the
@@ -57,17 +63,24 @@ static const uint8_t CALIBRATE[] IFIT_FLASH = {
   C_DOT(V_AINV, V_D), C_LD(V_SCALE), C_MUL, C_ST(V_V),
   C_DOT(V_AINV + 3, V_D), C_LD(V_SCALE), C_MUL, C_ST(V_V + 1),
   C_DOT(V_AINV + 6, V_D), C_LD(V_SCALE), C_MUL, C_ST(V_V + 2),
-  C_DOT(V_V, V_V), C_SQRT, C_ST(V_V + 3),
+  C_DOT(V_V, V_V), C_SQRT, C_ST(V_NORM),
   C_END,
 };
 
-/* The lines of the calibrated kinds: the time (ms), then 3 or 4 floats. */
-static const char LINE_CAL[] IFIT_FLASH = "s cal " F_U32 AT0 F_REP3 F_FIX3 "\x04" " " F_FIX3 "\x10" "\n";
-static const char LINE_UNIT[] IFIT_FLASH = "s unit " F_U32 AT0 F_REP3 F_FIX5 "\x04" "\n";
-static const char LINE_HEADING[] IFIT_FLASH = "s heading " F_U32 AT0 F_REP3 F_FIX2 "\x04" "\n";
+/* The lines of the calibrated kinds, on the registers: the time (ms), then
+ * 3 or 4 floats. */
+#define AT_T    "\x34"  /* V_T * 4 */
+#define AT_V    "\x38"  /* V_V * 4 */
+#define AT_NORM "\x5C"  /* V_NORM * 4 */
+#define AT_HEAD "\x70"  /* (V_V + IFIT_HEADING_R_OUT) * 4 */
+static const char LINE_CAL[] IFIT_FLASH = "s cal " F_U32 AT_T F_REP3 F_FIX3 AT_V " " F_FIX3 AT_NORM "\n";
+static const char LINE_UNIT[] IFIT_FLASH = "s unit " F_U32 AT_T F_REP3 F_FIX5 AT_V "\n";
+static const char LINE_HEADING[] IFIT_FLASH = "s heading " F_U32 AT_T F_REP3 F_FIX2 AT_HEAD "\n";
 static const char *const LINES[] IFIT_FLASH = {LINE_CAL, LINE_UNIT, LINE_HEADING};
 typedef char ifit_dev_check_kinds[IFIT_DEV_STREAM_UNIT == IFIT_DEV_STREAM_CAL + 1 &&
                                           IFIT_DEV_STREAM_HEADING == IFIT_DEV_STREAM_CAL + 2 ? 1 : -1];
+typedef char ifit_dev_check_line_regs[V_T * 4 == 0x34 && V_V * 4 == 0x38 && V_NORM * 4 == 0x5C &&
+                                              (V_V + IFIT_HEADING_R_OUT) * 4 == 0x70 ? 1 : -1];
 
 /* The `s` line of a calibrated kind for one sample; 0 if this sample gives
  * none (heading undefined). */
@@ -84,15 +97,11 @@ static uint8_t calibrated_line(const ifit_device *dev, const int16_t mag[3],
     r[V_MAG + i] = (float)(i < 3 ? mag[i] : accel[i - 3]);
   }
   (void)ifit_dev_calc(CALIBRATE, r);
-  float *v = r + V_V;  /* the line prints the time (in the register before) and v */
-  if (kind == IFIT_DEV_STREAM_HEADING) {
-    if (ifit_heading(v, r + V_ACC, (ifit_attitude *)(void *)(r + V_MAG)) != IFIT_HEADING_OK) {
-      return 0;
-    }
-    v = r + V_MAG;
+  memcpy(r + V_T, &t_ms, sizeof t_ms);
+  if (kind == IFIT_DEV_STREAM_HEADING && ifit_heading_regs(r + V_V) != IFIT_HEADING_OK) {
+    return 0;
   }
-  memcpy(v - 1, &t_ms, sizeof t_ms);
-  ifit_dev_print(dev, ifit_flash_str(&LINES[kind - IFIT_DEV_STREAM_CAL]), v - 1);
+  ifit_dev_print(dev, ifit_flash_str(&LINES[kind - IFIT_DEV_STREAM_CAL]), r);
   return 1;
 }
 typedef char ifit_dev_check_stream_regs[offsetof(ifit_record, b) ==

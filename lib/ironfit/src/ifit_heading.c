@@ -14,19 +14,21 @@
 
 typedef char ifit_heading_check_out[sizeof(ifit_attitude) == 3 * sizeof(float) ? 1 : -1];
 
-/* Registers. */
-#define R_M     0   /* mag, 3 */
-#define R_A     3   /* accel, 3 */
+/* Registers (the first ones and the constants' are ifit_heading.h's). */
+#define R_M     IFIT_HEADING_R_MAG    /* mag, 3 */
+#define R_A     IFIT_HEADING_R_ACC    /* accel, 3 */
 #define R_E     6   /* east = h x a, 3 */
 #define R_N     9   /* north = a x east, 3 */
 #define R_A2    12  /* |a|^2 */
 #define R_YZ2   13  /* a_y^2 + a_z^2 */
-#define R_HEAD  14  /* out: heading, pitch, roll (degrees) */
+#define R_HEAD  IFIT_HEADING_R_OUT    /* out: heading, pitch, roll (degrees) */
 #define R_PITCH 15
 #define R_ROLL  16
-#define R_ZERO  17  /* constants */
-#define R_MICRO 18
-#define R_COUNT 19
+#define R_ZERO  IFIT_HEADING_R_ZERO   /* constants */
+#define R_MICRO IFIT_HEADING_R_MICRO
+#define R_COUNT IFIT_HEADING_REGS
+typedef char ifit_heading_check_regs[R_HEAD == R_YZ2 + 1 && R_ZERO == R_ROLL + 1 &&
+                                             R_MICRO == R_ZERO + 1 && R_COUNT == R_MICRO + 1 ? 1 : -1];
 
 /* |E|^2 below 1e-6 |h|^2 |a|^2: field within 0.06 degrees of the vertical,
  * no usable north; horizontal part of body x below 1e-6 |a|^2 (x within
@@ -46,6 +48,18 @@ static const uint8_t HEADING[] IFIT_FLASH = {
   C_END,
 };
 
+IFIT_AFTER_FP IFIT_NOINLINE uint8_t ifit_heading_regs(float *r) {
+  r[R_ZERO] = 0.0f;
+  r[R_MICRO] = 1e-6f;
+  const uint8_t st = ifit_dev_calc(HEADING, r);
+  float deg = st == IFIT_HEADING_OK ? r[R_HEAD] : 0.0f;
+  if (deg < 0.0f) {
+    deg += 360.0f;
+  }
+  r[R_HEAD] = deg >= 360.0f ? 0.0f : deg;  /* -tiny + 360 rounds to 360 */
+  return st;
+}
+
 uint8_t ifit_heading(const float mag[3], const float accel[3], ifit_attitude *out) {
   if (mag == 0 || accel == 0 || out == 0) {
     return IFIT_HEADING_E_BAD_ARG;
@@ -54,13 +68,7 @@ uint8_t ifit_heading(const float mag[3], const float accel[3], ifit_attitude *ou
   memset(r, 0, sizeof r);
   memcpy(r + R_M, mag, 3 * sizeof(float));
   memcpy(r + R_A, accel, 3 * sizeof(float));
-  r[R_MICRO] = 1e-6f;
-  const uint8_t st = ifit_dev_calc(HEADING, r);
-  float deg = st == IFIT_HEADING_OK ? r[R_HEAD] : 0.0f;
-  if (deg < 0.0f) {
-    deg += 360.0f;
-  }
-  r[R_HEAD] = deg >= 360.0f ? 0.0f : deg;  /* -tiny + 360 rounds to 360 */
-  memcpy(out, r + R_HEAD, sizeof *out);    /* heading, pitch, roll */
+  const uint8_t st = ifit_heading_regs(r);
+  memcpy(out, r + R_HEAD, sizeof *out);  /* heading, pitch, roll */
   return st;
 }

@@ -49,6 +49,20 @@ typedef struct {
  * (E_VERTICAL, E_X_VERTICAL) and zero otherwise. */
 uint8_t ifit_heading(const float mag[3], const float accel[3], ifit_attitude *out);
 
+/* The same on registers the caller lays out, IFIT_HEADING_REGS floats from
+ * r (the device's stream keeps them in its own frame: no copies in and
+ * out): the inputs at IFIT_HEADING_R_MAG and IFIT_HEADING_R_ACC (3 each);
+ * it sets its constants (IFIT_HEADING_R_ZERO, IFIT_HEADING_R_MICRO). Heading,
+ * pitch and roll come back at IFIT_HEADING_R_OUT as ifit_heading gives
+ * them (but pitch and roll unwritten for E_NO_GRAVITY); the rest is scratch. */
+#define IFIT_HEADING_R_MAG   0
+#define IFIT_HEADING_R_ACC   3
+#define IFIT_HEADING_R_OUT   14
+#define IFIT_HEADING_R_ZERO  17
+#define IFIT_HEADING_R_MICRO 18
+#define IFIT_HEADING_REGS    19
+uint8_t ifit_heading_regs(float *r);
+
 #ifdef __cplusplus
 }
 #endif
