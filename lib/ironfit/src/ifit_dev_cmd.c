@@ -128,11 +128,11 @@ IFIT_DEV_CMD(ifit_dev_cmd_basic) {
 
 IFIT_DEV_CMD(ifit_dev_cmd_info) {
   (void)a, (void)argc, (void)id;
+  /* one line set from `set` on (the sensor is in it: D_SENSOR ...) */
   ifit_dev_print(dev, IFIT_P("* fw " IFIT_VERSION_STRING "\n* proto 1\n* board " F_BOARD AT0
-                             "\n* fit als=" IFIT_ALS_WORD "\n* sensor " F_NAME SEN_STATUS N_SENSOR " addr=" F_HEX SEN_ADDR
-                             " id=" F_HEX SEN_ID "\n"),
-                 &dev->sensor);
-  ifit_dev_print(dev, IFIT_P("* mag fs=" F_U8 SET_MAG_FS " odr=" F_ODR SET_MAG_ODR
+                             "\n* fit als=" IFIT_ALS_WORD "\n* sensor " F_NAME D_SENSOR N_SENSOR " addr=" F_HEX D_ADDR
+                             " id=" F_HEX D_ID "\n"
+                             "* mag fs=" F_U8 SET_MAG_FS " odr=" F_ODR SET_MAG_ODR
                              " sens=" F_SENS SET_MAG_FS "\n* accel fs=" F_U8 SET_ACCEL_FS
                              " odr=" F_ODR SET_MAG_ODR "\n* cal active"),
                  &dev->set);
