@@ -249,7 +249,8 @@ void ifit_dev_use_cal(ifit_device *dev, const ifit_record *r, uint8_t saved);
 uint8_t ifit_dev_mc_byte(ifit_device *dev, uint8_t c);
 /* The `Raw:` line of one sample. */
 void ifit_dev_mc_line(const ifit_device *dev, const int16_t mag[3], const int16_t accel[3]);
-/* The `Cal1:` and `Cal2:` lines of the calibration in use. */
+/* CR LF (the end of the line before), then the `Cal1:` and `Cal2:` lines
+ * of the calibration in use. */
 void ifit_dev_mc_echo(const ifit_device *dev);
 /* Stores in EEPROM whether the stream is MotionCal's (to resume it at boot). */
 void ifit_dev_mc_remember(const ifit_device *dev);

@@ -74,9 +74,9 @@ void ifit_dev_mc_echo(const ifit_device *dev) {
   }
   /* Cal1: six zeros (no accelerometer and gyroscope offsets: any text with
    * a point reads as 0 to MotionCal), V, B */
-  ifit_dev_print(dev, IFIT_P("Cal1:0.0,0.0,0.0,0.0,0.0,0.0," F_FIX4 "\x00," F_FIX4 "\x04,"
-                             F_FIX4 "\x08," F_FIX4 "\x0C" CRLF), v);
-  ifit_dev_print(dev, IFIT_P("Cal2:" F_FIX4 "\x10" F_LIST8 F_FIX4 "\x14" CRLF), v);
+  ifit_dev_print(dev, IFIT_P(CRLF "Cal1:0.0,0.0,0.0,0.0,0.0,0.0," F_FIX4 "\x00," F_FIX4 "\x04,"
+                             F_FIX4 "\x08," F_FIX4 "\x0C" CRLF
+                             "Cal2:" F_FIX4 "\x10" F_LIST8 F_FIX4 "\x14" CRLF), v);
 }
 typedef char ifit_dev_check_mc_field[offsetof(ifit_record, field) ==
                                              offsetof(ifit_record, b) + 3u * sizeof(float) ? 1 : -1];
@@ -116,8 +116,7 @@ static void accept(ifit_device *dev) {
   ifit_dev_use_cal(dev, &rec, saved);
   ifit_dev_print(dev, IFIT_P("! motioncal"), NULL);
   ifit_dev_cal_fields(dev, &dev->cal, saved);
-  ifit_dev_print(dev, IFIT_P(CRLF), NULL);
-  ifit_dev_mc_echo(dev);
+  ifit_dev_mc_echo(dev);  /* the CR LF of that line first */
 }
 
 /* Not after libm (IFIT_AFTER_FP): with the noise-bias correction built in,
