@@ -46,7 +46,11 @@ static void saved_fields(const ifit_device *dev, uint8_t saved, const ifit_recor
   ifit_dev_print(dev, saved ? ifit_dev_sub_saved : ifit_dev_sub_unsaved, r);
 }
 
-void ifit_dev_cal_fields(const ifit_device *dev, const ifit_record *r, uint8_t saved) {
+const char ifit_dev_cal_active[] IFIT_FLASH = "* cal active";
+
+void ifit_dev_cal_fields(const ifit_device *dev, const char *prefix, const ifit_record *r,
+                         uint8_t saved) {
+  ifit_dev_print(dev, prefix, r);
   if (r->model == 0u) {
     ifit_dev_print(dev, IFIT_P(" model=identity"), r);
     return;
@@ -281,8 +285,7 @@ IFIT_DEV_CMD(ifit_dev_cmd_cal_report) {
     return 0;
   }
   if (id == IFIT_CMD_CAL_GET) {
-    ifit_dev_print(dev, IFIT_P("* cal active"), NULL);
-    ifit_dev_cal_fields(dev, &dev->cal, cal_saved(dev));
+    ifit_dev_cal_fields(dev, ifit_dev_cal_active, &dev->cal, cal_saved(dev));
     ifit_dev_print(dev, IFIT_P("\n" F_SUB SUB_MATRIX "ok\n"), &dev->cal);
     return 0;
   }

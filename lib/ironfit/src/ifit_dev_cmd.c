@@ -134,14 +134,14 @@ IFIT_DEV_CMD(ifit_dev_cmd_info) {
                              " id=" F_HEX D_ID "\n"
                              "* mag fs=" F_U8 SET_MAG_FS " odr=" F_ODR SET_MAG_ODR
                              " sens=" F_SENS SET_MAG_FS "\n* accel fs=" F_U8 SET_ACCEL_FS
-                             " odr=" F_ODR SET_MAG_ODR "\n* cal active"),
+                             " odr=" F_ODR SET_MAG_ODR "\n"),
                  &dev->set);
-  ifit_dev_cal_fields(dev, &dev->cal, (dev->flags & IFIT_DEV_F_SAVED) != 0u);
+  ifit_dev_cal_fields(dev, ifit_dev_cal_active, &dev->cal, (dev->flags & IFIT_DEV_F_SAVED) != 0u);
   ifit_record stored;
   const ifit_rec_status st = ifit_rec_load(dev->io->store, &stored);
   ifit_dev_print(dev, IFIT_P("\n* cal stored"), NULL);
   if (st == IFIT_REC_OK) {
-    ifit_dev_cal_fields(dev, &stored, 1);
+    ifit_dev_cal_fields(dev, IFIT_P(""), &stored, 1);
   } else {
     ifit_dev_print(dev, IFIT_P(" none"), NULL);
   }

@@ -223,8 +223,11 @@ IFIT_DEV_CMD(ifit_dev_cmd_cal_set);
 IFIT_DEV_CMD(ifit_dev_cmd_feed);
 
 /* ---- calibration (ifit_dev_cal.c) --------------------------------------- */
-/* The calibration fields of r (docs/PROTOCOL.md) after "* cal active" etc. */
-void ifit_dev_cal_fields(const ifit_device *dev, const ifit_record *r, uint8_t saved);
+/* A flash text (the line's start: "* cal active" etc.), then the
+ * calibration fields of r (docs/PROTOCOL.md). */
+void ifit_dev_cal_fields(const ifit_device *dev, const char *prefix, const ifit_record *r,
+                         uint8_t saved);
+extern const char ifit_dev_cal_active[];  /* "* cal active": info's and cal get's */
 /* Loads the stored calibration into the one in use (identity if none). */
 void ifit_dev_cal_boot(ifit_device *dev);
 /* The engine reached its target: solve (on `work`, see ifit_engine_stop)

@@ -114,8 +114,7 @@ static void accept(ifit_device *dev) {
   }
   const uint8_t saved = ifit_dev_save_verified(dev, &rec) == 0u;
   ifit_dev_use_cal(dev, &rec, saved);
-  ifit_dev_print(dev, IFIT_P("! motioncal"), NULL);
-  ifit_dev_cal_fields(dev, &dev->cal, saved);
+  ifit_dev_cal_fields(dev, IFIT_P("! motioncal"), &dev->cal, saved);
   ifit_dev_mc_echo(dev);  /* the CR LF of that line first */
 }
 
