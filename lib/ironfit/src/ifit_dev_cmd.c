@@ -93,7 +93,9 @@ uint8_t ifit_dev_args(const char *spec, const char *arg, uint8_t argc, ifit_arg 
   return used == argc;
 }
 
-static const char OK[] IFIT_FLASH = "ok\n";
+/* "ok\n", and info's "\nok\n" around it */
+static const char NL_OK[] IFIT_FLASH = "\nok\n";
+#define OK (NL_OK + 1)
 
 /* A final line of flash text (`ok ...`); returns 0 for the dispatcher. */
 static uint8_t ok_line(const ifit_device *dev, const char *fmt, const void *base) {
@@ -141,11 +143,11 @@ IFIT_DEV_CMD(ifit_dev_cmd_info) {
   const ifit_rec_status st = ifit_rec_load(dev->io->store, &stored);
   ifit_dev_print(dev, IFIT_P("\n* cal stored"), NULL);
   if (st == IFIT_REC_OK) {
-    ifit_dev_cal_fields(dev, IFIT_P(""), &stored, 1);
+    ifit_dev_cal_fields(dev, NL_OK + 4, &stored, 1);  /* its NUL: no text */
   } else {
     ifit_dev_print(dev, IFIT_P(" none"), NULL);
   }
-  return ok_line(dev, IFIT_P("\nok\n"), NULL);
+  return ok_line(dev, NL_OK, NULL);
 }
 
 /* ---- stream --------------------------------------------------------------- */
