@@ -51,6 +51,10 @@ const char ifit_dev_cal_active[] IFIT_FLASH = "* cal active";
 void ifit_dev_cal_fields(const ifit_device *dev, const char *prefix, const ifit_record *r,
                          uint8_t saved) {
   ifit_dev_print(dev, prefix, r);
+  if (r == NULL) {
+    ifit_dev_print(dev, IFIT_P(" none"), r);
+    return;
+  }
   if (r->model == 0u) {
     ifit_dev_print(dev, IFIT_P(" model=identity"), r);
     return;

@@ -141,12 +141,7 @@ IFIT_DEV_CMD(ifit_dev_cmd_info) {
   ifit_dev_cal_fields(dev, ifit_dev_cal_active, &dev->cal, (dev->flags & IFIT_DEV_F_SAVED) != 0u);
   ifit_record stored;
   const ifit_rec_status st = ifit_rec_load(dev->io->store, &stored);
-  ifit_dev_print(dev, IFIT_P("\n* cal stored"), NULL);
-  if (st == IFIT_REC_OK) {
-    ifit_dev_cal_fields(dev, NL_OK + 4, &stored, 1);  /* its NUL: no text */
-  } else {
-    ifit_dev_print(dev, IFIT_P(" none"), NULL);
-  }
+  ifit_dev_cal_fields(dev, IFIT_P("\n* cal stored"), st == IFIT_REC_OK ? &stored : NULL, 1);
   return ok_line(dev, NL_OK, NULL);
 }
 

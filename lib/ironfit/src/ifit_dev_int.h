@@ -224,7 +224,7 @@ IFIT_DEV_CMD(ifit_dev_cmd_feed);
 
 /* ---- calibration (ifit_dev_cal.c) --------------------------------------- */
 /* A flash text (the line's start: "* cal active" etc.), then the
- * calibration fields of r (docs/PROTOCOL.md). */
+ * calibration fields of r (docs/PROTOCOL.md), or " none" for r NULL. */
 void ifit_dev_cal_fields(const ifit_device *dev, const char *prefix, const ifit_record *r,
                          uint8_t saved);
 extern const char ifit_dev_cal_active[];  /* "* cal active": info's and cal get's */
