@@ -317,7 +317,6 @@ IFIT_DEV_CMD(ifit_dev_cmd_cal_store) {
   (void)a, (void)argc;
   const ifit_rec_store *store = dev->io->store;
   ifit_record rec;
-  const ifit_record *shown = &rec;
   const char *ok = IFIT_P("ok cleared\n");
   if (id == IFIT_CMD_CAL_CLEAR) {
     if (ifit_rec_clear(store) != IFIT_REC_OK || ifit_rec_load(store, &rec) != IFIT_REC_E_NONE) {
@@ -338,7 +337,6 @@ IFIT_DEV_CMD(ifit_dev_cmd_cal_store) {
       if (ifit_dev_save_verified(dev, &dev->cal) != 0u) {
         return IFIT_ERR_EEPROM;
       }
-      shown = &dev->cal;
       ok = IFIT_P("ok saved seq=" F_U16 R_SEQ "\n");
     } else {
       if (ifit_rec_load(store, &rec) != IFIT_REC_OK) {
@@ -349,7 +347,7 @@ IFIT_DEV_CMD(ifit_dev_cmd_cal_store) {
     }
     ifit_dev_set_saved(dev, 1);
   }
-  ifit_dev_print(dev, ok, shown);
+  ifit_dev_print(dev, ok, &dev->cal);  /* saved or loaded: the calibration in use */
   return 0;
 }
 
