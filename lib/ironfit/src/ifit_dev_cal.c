@@ -282,9 +282,8 @@ IFIT_DEV_CMD(ifit_dev_cmd_cal_report) {
   if (id == IFIT_CMD_CAL_STATUS) {
     ifit_eng_progress p;
     ifit_engine_progress(&dev->eng, &p);
-    ifit_dev_print(dev, IFIT_P("ok state=" F_NAME P_STATE N_STATE " n=" F_U16 P_N " cov=" F_FIX4
-                               P_COV " res=" F_RES P_RES " model=" F_NAME P_MODEL N_MODEL
-                               " gated=" F_U16 P_GATED "\n"),
+    ifit_dev_print(dev, IFIT_P("ok state=" F_NAME P_STATE N_STATE F_SUB SUB_PROGRESS
+                               " model=" F_NAME P_MODEL N_MODEL " gated=" F_U16 P_GATED "\n"),
                    &p);
     return 0;
   }

@@ -81,6 +81,8 @@ void ifit_dev_set_identity(ifit_device *dev);
 /* ... and on an ifit_record (or what starts with one) */
 #define SUB_SAVED   "\x04"  /* " saved=yes seq=S" */
 #define SUB_UNSAVED "\x05"  /* " saved=no" */
+/* ... and on an ifit_eng_progress */
+#define SUB_PROGRESS "\x06"  /* " n=N cov=C res=R" (`p` lines, cal status) */
 extern const char ifit_dev_sub_report[];
 extern const char ifit_dev_sub_tail[];
 extern const char ifit_dev_sub_saved[];

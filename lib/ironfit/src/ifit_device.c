@@ -166,8 +166,8 @@ void ifit_device_tick(ifit_device *dev, uint32_t t_ms) {
   if (ifit_dev_room(dev)) {
     ifit_eng_progress p;
     ifit_engine_progress(&dev->eng, &p);
-    ifit_dev_print(dev, IFIT_P("p n=" F_U16 P_N " cov=" F_FIX4 P_COV " res=" F_RES P_RES
-                               " hint=" F_NAME P_HINT N_HINT " gated=" F_U16 P_GATED "\n"),
+    ifit_dev_print(dev, IFIT_P("p" F_SUB SUB_PROGRESS " hint=" F_NAME P_HINT N_HINT
+                               " gated=" F_U16 P_GATED "\n"),
                    &p);
   }
   dev->progress_due = (uint16_t)(dev->progress_due + IFIT_DEV_PROGRESS_MS);
