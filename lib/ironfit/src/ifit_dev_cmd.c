@@ -217,12 +217,16 @@ IFIT_DEV_CMD(ifit_dev_cmd_config) {
   if (key <= KEY_ACCEL_FS && dev->sensor.status == 0u) {
     ifit_dev_sensor out = dev->sensor;
     const ifit_dev_io *io = dev->io;
-    io->apply(io->ctx, &dev->set, &out);
-    if (out.status != 0u) {
-      set[key] = old;
+    for (uint8_t again = 0;; again = 1) {  /* one call of apply for both tries */
       io->apply(io->ctx, &dev->set, &out);
-      ifit_device_set_sensor(dev, &out);  /* reports it if even the old ones failed */
-      return IFIT_ERR_SENSOR;
+      if (again) {
+        ifit_device_set_sensor(dev, &out);  /* reports it if even the old ones failed */
+        return IFIT_ERR_SENSOR;
+      }
+      if (out.status == 0u) {
+        break;
+      }
+      set[key] = old;
     }
     dev->sensor = out;
   }
