@@ -154,7 +154,8 @@ IFIT_DEV_CMD(ifit_dev_cmd_stream) {
   (void)argc;  /* a: kind, rate */
   /* At most the magnetometer's data rate: 3, 6, 12 for 3.125, 6.25, 12.5 Hz. */
   const uint8_t max_hz = dev->set.mag_odr;
-  if (a[1].i > max_hz) {
+  const uint8_t rate = (uint8_t)a[1].i;  /* A_BYTE: 1..255, or 0 when absent */
+  if (rate > max_hz) {
     return IFIT_ERR_BAD_ARGS;
   }
   const uint8_t kind = (uint8_t)a[0].i;
@@ -170,7 +171,7 @@ IFIT_DEV_CMD(ifit_dev_cmd_stream) {
     return IFIT_ERR_SENSOR;
   }
   dev->stream_kind = kind;
-  dev->stream_rate = (uint8_t)(a[1].i != 0 ? a[1].i : (STREAM_DEFAULT_HZ < max_hz ? STREAM_DEFAULT_HZ : max_hz));
+  dev->stream_rate = rate != 0u ? rate : (STREAM_DEFAULT_HZ < max_hz ? STREAM_DEFAULT_HZ : max_hz);
   dev->flags = (uint8_t)((dev->flags | IFIT_DEV_F_STREAM_SYNC) & ~IFIT_DEV_F_LOST);
 #if IFIT_MOTIONCAL
   dev->mc_len = 0;
