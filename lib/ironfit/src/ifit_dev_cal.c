@@ -261,7 +261,7 @@ IFIT_DEV_CMD(ifit_dev_cmd_cal_start) {
   if (dev->eng.state == IFIT_ENG_COLLECTING) {
     return IFIT_ERR_BUSY;
   }
-  if (a[2].i == IFIT_ENG_SRC_SENSOR && dev->sensor.status != 0u) {
+  if ((uint8_t)a[2].i == IFIT_ENG_SRC_SENSOR && dev->sensor.status != 0u) {  /* A_HOST: 0 or 1 */
     return IFIT_ERR_SENSOR;
   }
   (void)ifit_engine_start(&dev->eng, (uint8_t)a[0].i, (uint16_t)a[1].i, (uint8_t)a[2].i);
