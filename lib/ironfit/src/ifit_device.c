@@ -74,7 +74,7 @@ static void dispatch(ifit_device *dev) {
   uint8_t err = IFIT_ERR_UNKNOWN_COMMAND;
   if (id != IFIT_CMD_NONE) {
     const char *arg = ifit_shell_first(&dev->shell);
-    for (uint8_t i = 0; i < name_words && i + 1u < count; i++) {
+    for (uint8_t i = 0; i < name_words && (uint8_t)(i + 1u) < count; i++) {
       arg = ifit_shell_next(arg);
     }
     const uint8_t argc = (uint8_t)(count - name_words);
