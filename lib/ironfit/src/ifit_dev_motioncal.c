@@ -79,7 +79,9 @@ void ifit_dev_mc_echo(const ifit_device *dev) {
                              "Cal2:" F_FIX4 "\x10" F_LIST8 F_FIX4 "\x14" CRLF), v);
 }
 typedef char ifit_dev_check_mc_field[offsetof(ifit_record, field) ==
-                                             offsetof(ifit_record, b) + 3u * sizeof(float) ? 1 : -1];
+                                             offsetof(ifit_record, b) + 3u * sizeof(float) &&
+                                         offsetof(ifit_record, b) ==
+                                             offsetof(ifit_record, a_inv) + 9u * sizeof(float) ? 1 : -1];
 
 /* A packet whose CRC is good: converted at the current full scale,
  * validated like `cal set`, then used, stored and echoed. */
@@ -87,20 +89,19 @@ static void accept(ifit_device *dev) {
   /* The packet's floats are read where they lie (little-endian float32, as
    * the MCU's): no copy of them on the stack. */
   const uint8_t *f = dev->mc_buf + 2;
-  /* A_inv = W / field (W row-major from its diagonal f[10..12] and upper
-   * half xy, xz, yz f[13..15]), then b = V / u: 12 floats in a row. */
-  static const uint8_t FROM[12] IFIT_FLASH = {10, 13, 14, 13, 11, 15, 14, 15, 12, 6, 7, 8};
+  /* field = B / u first, then A_inv = W / field (W row-major from its
+   * diagonal f[10..12] and upper half xy, xz, yz f[13..15]) and b = V / u:
+   * the field after A_inv and b in the record, 13 floats in a row. */
+  static const uint8_t FROM[13] IFIT_FLASH = {PK_B, 10, 13, 14, 13, 11, 15, 14, 15, 12, 6, 7, 8};
   ifit_record rec;
   memset(&rec, 0, sizeof rec);  /* n, residual and coverage: MotionCal sends none */
   const uint8_t fs = dev->set.mag_fs;
   const float u = ifit_dev_ut_per_count(fs);
-  float x;
-  memcpy(&x, f + 4u * PK_B, sizeof x);
-  rec.field = x / u;
   float *out = (float *)(void *)((uint8_t *)&rec + offsetof(ifit_record, a_inv));
-  for (uint8_t i = 0; i < 12; i++) {
+  for (uint8_t i = 0; i < 13; i++) {
+    float x;
     memcpy(&x, f + 4u * ifit_flash_u8(&FROM[i]), sizeof x);
-    out[i] = x / (i < 9u ? rec.field : u);
+    out[i != 0u ? i - 1u : 12u] = x / (i != 0u && i < 10u ? rec.field : u);
   }
   rec.model = IFIT_MODEL_FULL;
   rec.source = IFIT_REC_SRC_MOTIONCAL;
