@@ -180,8 +180,8 @@ void ifit_device_set_sensor(ifit_device *dev, const ifit_dev_sensor *s) {
   const uint8_t was = dev->sensor.status;
   dev->sensor = *s;
   if (s->status != was) {
-    ifit_dev_print(dev, s->status == 0u ? IFIT_P("! sensor ok\n")
-                                        : IFIT_P("! sensor err=" F_NAME SEN_STATUS N_SENSOR "\n"),
+    ifit_dev_print(dev, IFIT_P("! sensor " F_IFZ SEN_STATUS "ok" F_FI F_IF SEN_STATUS
+                               "err=" F_NAME SEN_STATUS N_SENSOR F_FI "\n"),
                    s);
   }
 }
