@@ -46,7 +46,15 @@ static void saved_fields(const ifit_device *dev, uint8_t saved, const ifit_recor
   ifit_dev_print(dev, saved ? ifit_dev_sub_saved : ifit_dev_sub_unsaved, r);
 }
 
-void ifit_dev_cal_fields(const ifit_device *dev, const ifit_record *r, uint8_t saved) {
+const char ifit_dev_cal_active[] IFIT_FLASH = "* cal active";
+
+void ifit_dev_cal_fields(const ifit_device *dev, const char *prefix, const ifit_record *r,
+                         uint8_t saved) {
+  ifit_dev_print(dev, prefix, r);
+  if (r == NULL) {
+    ifit_dev_print(dev, IFIT_P(" none"), r);
+    return;
+  }
   if (r->model == 0u) {
     ifit_dev_print(dev, IFIT_P(" model=identity"), r);
     return;
@@ -253,7 +261,7 @@ IFIT_DEV_CMD(ifit_dev_cmd_cal_start) {
   if (dev->eng.state == IFIT_ENG_COLLECTING) {
     return IFIT_ERR_BUSY;
   }
-  if (a[2].i == IFIT_ENG_SRC_SENSOR && dev->sensor.status != 0u) {
+  if ((uint8_t)a[2].i == IFIT_ENG_SRC_SENSOR && dev->sensor.status != 0u) {  /* A_HOST: 0 or 1 */
     return IFIT_ERR_SENSOR;
   }
   (void)ifit_engine_start(&dev->eng, (uint8_t)a[0].i, (uint16_t)a[1].i, (uint8_t)a[2].i);
@@ -274,15 +282,13 @@ IFIT_DEV_CMD(ifit_dev_cmd_cal_report) {
   if (id == IFIT_CMD_CAL_STATUS) {
     ifit_eng_progress p;
     ifit_engine_progress(&dev->eng, &p);
-    ifit_dev_print(dev, IFIT_P("ok state=" F_NAME P_STATE N_STATE " n=" F_U16 P_N " cov=" F_FIX4
-                               P_COV " res=" F_RES P_RES " model=" F_NAME P_MODEL N_MODEL
-                               " gated=" F_U16 P_GATED "\n"),
+    ifit_dev_print(dev, IFIT_P("ok state=" F_NAME P_STATE N_STATE F_SUB SUB_PROGRESS
+                               " model=" F_NAME P_MODEL N_MODEL " gated=" F_U16 P_GATED "\n"),
                    &p);
     return 0;
   }
   if (id == IFIT_CMD_CAL_GET) {
-    ifit_dev_print(dev, IFIT_P("* cal active"), NULL);
-    ifit_dev_cal_fields(dev, &dev->cal, cal_saved(dev));
+    ifit_dev_cal_fields(dev, ifit_dev_cal_active, &dev->cal, cal_saved(dev));
     ifit_dev_print(dev, IFIT_P("\n" F_SUB SUB_MATRIX "ok\n"), &dev->cal);
     return 0;
   }
@@ -310,7 +316,6 @@ IFIT_DEV_CMD(ifit_dev_cmd_cal_store) {
   (void)a, (void)argc;
   const ifit_rec_store *store = dev->io->store;
   ifit_record rec;
-  const ifit_record *shown = &rec;
   const char *ok = IFIT_P("ok cleared\n");
   if (id == IFIT_CMD_CAL_CLEAR) {
     if (ifit_rec_clear(store) != IFIT_REC_OK || ifit_rec_load(store, &rec) != IFIT_REC_E_NONE) {
@@ -331,7 +336,6 @@ IFIT_DEV_CMD(ifit_dev_cmd_cal_store) {
       if (ifit_dev_save_verified(dev, &dev->cal) != 0u) {
         return IFIT_ERR_EEPROM;
       }
-      shown = &dev->cal;
       ok = IFIT_P("ok saved seq=" F_U16 R_SEQ "\n");
     } else {
       if (ifit_rec_load(store, &rec) != IFIT_REC_OK) {
@@ -342,7 +346,7 @@ IFIT_DEV_CMD(ifit_dev_cmd_cal_store) {
     }
     ifit_dev_set_saved(dev, 1);
   }
-  ifit_dev_print(dev, ok, shown);
+  ifit_dev_print(dev, ok, &dev->cal);  /* saved or loaded: the calibration in use */
   return 0;
 }
 

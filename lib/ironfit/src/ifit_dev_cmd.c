@@ -93,7 +93,9 @@ uint8_t ifit_dev_args(const char *spec, const char *arg, uint8_t argc, ifit_arg 
   return used == argc;
 }
 
-static const char OK[] IFIT_FLASH = "ok\n";
+/* "ok\n", and info's "\nok\n" around it */
+static const char NL_OK[] IFIT_FLASH = "\nok\n";
+#define OK (NL_OK + 1)
 
 /* A final line of flash text (`ok ...`); returns 0 for the dispatcher. */
 static uint8_t ok_line(const ifit_device *dev, const char *fmt, const void *base) {
@@ -128,24 +130,19 @@ IFIT_DEV_CMD(ifit_dev_cmd_basic) {
 
 IFIT_DEV_CMD(ifit_dev_cmd_info) {
   (void)a, (void)argc, (void)id;
+  /* one line set from `set` on (the sensor is in it: D_SENSOR ...) */
   ifit_dev_print(dev, IFIT_P("* fw " IFIT_VERSION_STRING "\n* proto 1\n* board " F_BOARD AT0
-                             "\n* fit als=" IFIT_ALS_WORD "\n* sensor " F_NAME SEN_STATUS N_SENSOR " addr=" F_HEX SEN_ADDR
-                             " id=" F_HEX SEN_ID "\n"),
-                 &dev->sensor);
-  ifit_dev_print(dev, IFIT_P("* mag fs=" F_U8 SET_MAG_FS " odr=" F_ODR SET_MAG_ODR
+                             "\n* fit als=" IFIT_ALS_WORD "\n* sensor " F_NAME D_SENSOR N_SENSOR " addr=" F_HEX D_ADDR
+                             " id=" F_HEX D_ID "\n"
+                             "* mag fs=" F_U8 SET_MAG_FS " odr=" F_ODR SET_MAG_ODR
                              " sens=" F_SENS SET_MAG_FS "\n* accel fs=" F_U8 SET_ACCEL_FS
-                             " odr=" F_ODR SET_MAG_ODR "\n* cal active"),
+                             " odr=" F_ODR SET_MAG_ODR "\n"),
                  &dev->set);
-  ifit_dev_cal_fields(dev, &dev->cal, (dev->flags & IFIT_DEV_F_SAVED) != 0u);
+  ifit_dev_cal_fields(dev, ifit_dev_cal_active, &dev->cal, (dev->flags & IFIT_DEV_F_SAVED) != 0u);
   ifit_record stored;
   const ifit_rec_status st = ifit_rec_load(dev->io->store, &stored);
-  ifit_dev_print(dev, IFIT_P("\n* cal stored"), NULL);
-  if (st == IFIT_REC_OK) {
-    ifit_dev_cal_fields(dev, &stored, 1);
-  } else {
-    ifit_dev_print(dev, IFIT_P(" none"), NULL);
-  }
-  return ok_line(dev, IFIT_P("\nok\n"), NULL);
+  ifit_dev_cal_fields(dev, IFIT_P("\n* cal stored"), st == IFIT_REC_OK ? &stored : NULL, 1);
+  return ok_line(dev, NL_OK, NULL);
 }
 
 /* ---- stream --------------------------------------------------------------- */
@@ -157,7 +154,8 @@ IFIT_DEV_CMD(ifit_dev_cmd_stream) {
   (void)argc;  /* a: kind, rate */
   /* At most the magnetometer's data rate: 3, 6, 12 for 3.125, 6.25, 12.5 Hz. */
   const uint8_t max_hz = dev->set.mag_odr;
-  if (a[1].i > max_hz) {
+  const uint8_t rate = (uint8_t)a[1].i;  /* A_BYTE: 1..255, or 0 when absent */
+  if (rate > max_hz) {
     return IFIT_ERR_BAD_ARGS;
   }
   const uint8_t kind = (uint8_t)a[0].i;
@@ -173,7 +171,7 @@ IFIT_DEV_CMD(ifit_dev_cmd_stream) {
     return IFIT_ERR_SENSOR;
   }
   dev->stream_kind = kind;
-  dev->stream_rate = (uint8_t)(a[1].i != 0 ? a[1].i : (STREAM_DEFAULT_HZ < max_hz ? STREAM_DEFAULT_HZ : max_hz));
+  dev->stream_rate = rate != 0u ? rate : (STREAM_DEFAULT_HZ < max_hz ? STREAM_DEFAULT_HZ : max_hz);
   dev->flags = (uint8_t)((dev->flags | IFIT_DEV_F_STREAM_SYNC) & ~IFIT_DEV_F_LOST);
 #if IFIT_MOTIONCAL
   dev->mc_len = 0;
@@ -220,12 +218,16 @@ IFIT_DEV_CMD(ifit_dev_cmd_config) {
   if (key <= KEY_ACCEL_FS && dev->sensor.status == 0u) {
     ifit_dev_sensor out = dev->sensor;
     const ifit_dev_io *io = dev->io;
-    io->apply(io->ctx, &dev->set, &out);
-    if (out.status != 0u) {
-      set[key] = old;
+    for (uint8_t again = 0;; again = 1) {  /* one call of apply for both tries */
       io->apply(io->ctx, &dev->set, &out);
-      ifit_device_set_sensor(dev, &out);  /* reports it if even the old ones failed */
-      return IFIT_ERR_SENSOR;
+      if (again) {
+        ifit_device_set_sensor(dev, &out);  /* reports it if even the old ones failed */
+        return IFIT_ERR_SENSOR;
+      }
+      if (out.status == 0u) {
+        break;
+      }
+      set[key] = old;
     }
     dev->sensor = out;
   }

@@ -81,6 +81,8 @@ void ifit_dev_set_identity(ifit_device *dev);
 /* ... and on an ifit_record (or what starts with one) */
 #define SUB_SAVED   "\x04"  /* " saved=yes seq=S" */
 #define SUB_UNSAVED "\x05"  /* " saved=no" */
+/* ... and on an ifit_eng_progress */
+#define SUB_PROGRESS "\x06"  /* " n=N cov=C res=R" (`p` lines, cal status) */
 extern const char ifit_dev_sub_report[];
 extern const char ifit_dev_sub_tail[];
 extern const char ifit_dev_sub_saved[];
@@ -223,8 +225,11 @@ IFIT_DEV_CMD(ifit_dev_cmd_cal_set);
 IFIT_DEV_CMD(ifit_dev_cmd_feed);
 
 /* ---- calibration (ifit_dev_cal.c) --------------------------------------- */
-/* The calibration fields of r (docs/PROTOCOL.md) after "* cal active" etc. */
-void ifit_dev_cal_fields(const ifit_device *dev, const ifit_record *r, uint8_t saved);
+/* A flash text (the line's start: "* cal active" etc.), then the
+ * calibration fields of r (docs/PROTOCOL.md), or " none" for r NULL. */
+void ifit_dev_cal_fields(const ifit_device *dev, const char *prefix, const ifit_record *r,
+                         uint8_t saved);
+extern const char ifit_dev_cal_active[];  /* "* cal active": info's and cal get's */
 /* Loads the stored calibration into the one in use (identity if none). */
 void ifit_dev_cal_boot(ifit_device *dev);
 /* The engine reached its target: solve (on `work`, see ifit_engine_stop)
@@ -249,7 +254,8 @@ void ifit_dev_use_cal(ifit_device *dev, const ifit_record *r, uint8_t saved);
 uint8_t ifit_dev_mc_byte(ifit_device *dev, uint8_t c);
 /* The `Raw:` line of one sample. */
 void ifit_dev_mc_line(const ifit_device *dev, const int16_t mag[3], const int16_t accel[3]);
-/* The `Cal1:` and `Cal2:` lines of the calibration in use. */
+/* CR LF (the end of the line before), then the `Cal1:` and `Cal2:` lines
+ * of the calibration in use. */
 void ifit_dev_mc_echo(const ifit_device *dev);
 /* Stores in EEPROM whether the stream is MotionCal's (to resume it at boot). */
 void ifit_dev_mc_remember(const ifit_device *dev);

@@ -74,7 +74,7 @@ static void dispatch(ifit_device *dev) {
   uint8_t err = IFIT_ERR_UNKNOWN_COMMAND;
   if (id != IFIT_CMD_NONE) {
     const char *arg = ifit_shell_first(&dev->shell);
-    for (uint8_t i = 0; i < name_words && i + 1u < count; i++) {
+    for (uint8_t i = 0; i < name_words && (uint8_t)(i + 1u) < count; i++) {
       arg = ifit_shell_next(arg);
     }
     const uint8_t argc = (uint8_t)(count - name_words);
@@ -166,8 +166,8 @@ void ifit_device_tick(ifit_device *dev, uint32_t t_ms) {
   if (ifit_dev_room(dev)) {
     ifit_eng_progress p;
     ifit_engine_progress(&dev->eng, &p);
-    ifit_dev_print(dev, IFIT_P("p n=" F_U16 P_N " cov=" F_FIX4 P_COV " res=" F_RES P_RES
-                               " hint=" F_NAME P_HINT N_HINT " gated=" F_U16 P_GATED "\n"),
+    ifit_dev_print(dev, IFIT_P("p" F_SUB SUB_PROGRESS " hint=" F_NAME P_HINT N_HINT
+                               " gated=" F_U16 P_GATED "\n"),
                    &p);
   }
   dev->progress_due = (uint16_t)(dev->progress_due + IFIT_DEV_PROGRESS_MS);
@@ -180,8 +180,8 @@ void ifit_device_set_sensor(ifit_device *dev, const ifit_dev_sensor *s) {
   const uint8_t was = dev->sensor.status;
   dev->sensor = *s;
   if (s->status != was) {
-    ifit_dev_print(dev, s->status == 0u ? IFIT_P("! sensor ok\n")
-                                        : IFIT_P("! sensor err=" F_NAME SEN_STATUS N_SENSOR "\n"),
+    ifit_dev_print(dev, IFIT_P("! sensor " F_IFZ SEN_STATUS "ok" F_FI F_IF SEN_STATUS
+                               "err=" F_NAME SEN_STATUS N_SENSOR F_FI "\n"),
                    s);
   }
 }
