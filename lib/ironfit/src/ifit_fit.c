@@ -106,15 +106,15 @@ IFIT_NEAR_FP static ifit_status shape(const ifit_centred *cd, uint8_t dim) {
 }
 
 /* k = round(log2 sigma): sigma^2 in [2^(2k-1), 2^(2k+1)), i.e. k is
- * floor(E / 2) for sigma^2 = f 2^E, f in [1/2, 1). Out of line where the
- * noise bound calls it too. */
+ * floor(E / 2) for sigma^2 = f 2^E, f in [1/2, 1): E = B - 126 for the
+ * biased exponent B of a normal sigma^2, and a positive one is (exact
+ * sums of integers over n <= 65535: at least 2^-16). Out of line where
+ * the noise bound calls it too. */
 #if IFIT_ALS
 IFIT_NOINLINE
 #endif
 static int8_t scale_exponent(float sigma2) {
-  int e;
-  (void)frexpf(sigma2, &e);
-  return (int8_t)((e + 256) / 2 - 128);  /* floor(e / 2): |e| <= 150 */
+  return (int8_t)((ifit_exp_bits(sigma2) >> 1) - 63);  /* floor((B - 126) / 2) */
 }
 
 /* The model's quadric in w coordinates, solved by the branch rule of

@@ -44,6 +44,12 @@ IFIT_NOINLINE float ifit_max(float lo, float x) {
   return lo;
 }
 
+IFIT_NOINLINE uint8_t ifit_exp_bits(float x) {
+  uint32_t b;
+  memcpy(&b, &x, sizeof b);
+  return (uint8_t)((uint8_t)(b >> 24) << 1 | (uint8_t)(b >> 16) >> 7);
+}
+
 IFIT_NOINLINE uint8_t ifit_pk(uint8_t i, uint8_t j) {
   return i >= j ? IFIT_PK(i, j) : IFIT_PK(j, i);
 }

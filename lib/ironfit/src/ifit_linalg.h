@@ -34,6 +34,10 @@ uint8_t ifit_positive(float x);
  * without a float call or libm's fmax. */
 float ifit_max(float lo, float x);
 
+/* The biased exponent of x >= 0 (frexpf's e + 126 for a normal x): from
+ * the float's bits, without libm's frexp. */
+uint8_t ifit_exp_bits(float x);
+
 /* Packed index of symmetric element (i, j) in either order. */
 uint8_t ifit_pk(uint8_t i, uint8_t j);
 

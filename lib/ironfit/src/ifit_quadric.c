@@ -66,9 +66,8 @@ uint8_t ifit_quadric_frobenius_stands(const float v[IFIT_NV], uint8_t any_ellips
  * cbrt costs 400 bytes of AVR flash): quadratic convergence, so a few
  * steps reach float precision for any exponent. */
 IFIT_AFTER_FP IFIT_NOINLINE static float cube_root(float x) {
-  IFIT_SAVES("r16");
-  int e;
-  (void)frexpf(x, &e);
+  /* frexpf's exponent for a normal x (the radii of a fit in counts are) */
+  const int16_t e = (int16_t)ifit_exp_bits(x) - 126;
   /* e / 3 toward zero, without a 16-bit signed division (linked for this
    * alone): |e| <= 149, and a / 3 = a 171 / 512 rounded down for any byte a */
   const uint8_t neg = (uint8_t)(-(e < 0));
