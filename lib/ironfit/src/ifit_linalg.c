@@ -99,20 +99,25 @@ IFIT_NEAR_FP IFIT_NOINLINE static float *elem(float *a, uint8_t i, uint8_t j) {
   return a + ifit_pk(i, j);
 }
 
-IFIT_NEAR_FP void ifit_tri_solve_dir(const float *l, uint8_t n, float *b, uint8_t off, uint8_t transposed) {
+IFIT_NEAR_FP void ifit_tri_solve_dir(const float *l, uint8_t n, float *b, uint8_t off, uint8_t passes) {
   /* Forward: row i of L against the x_j found so far. Back substitution is
    * column-oriented: once x_i is known, row i of L (column i of L^T) is
    * taken out of the equations above it. */
   const uint8_t m = (uint8_t)(n - off);
-  for (uint8_t step = 0; step < m; step++) {
-    const uint8_t i = transposed ? (uint8_t)(m - 1u - step) : step;
-    const float *ri = elem((float *)l, (uint8_t)(off + i), off);  /* row off + i from column off */
-    if (!transposed) {
-      b[i] -= ifit_dot(ri, b, i);
+  for (uint8_t transposed = 0; transposed < 2; transposed++, passes >>= 1) {
+    if (!(passes & 1u)) {
+      continue;
     }
-    b[i] /= ri[i];
-    if (transposed) {
-      ifit_axpy(b, ri, -b[i], i);
+    for (uint8_t step = 0; step < m; step++) {
+      const uint8_t i = transposed ? (uint8_t)(m - 1u - step) : step;
+      const float *ri = elem((float *)l, (uint8_t)(off + i), off);  /* row off + i from column off */
+      if (!transposed) {
+        b[i] -= ifit_dot(ri, b, i);
+      }
+      b[i] /= ri[i];
+      if (transposed) {
+        ifit_axpy(b, ri, -b[i], i);
+      }
     }
   }
 }
@@ -222,8 +227,7 @@ uint8_t ifit_top_eigvec(float *k, uint8_t n, float mu_bound, float *w) {
   }
   float growth = 0.0f;
   for (uint8_t iter = 0; iter < IFIT_INVERSE_ITERATIONS; iter++) {
-    ifit_tri_solve(k, n, w, 0);
-    ifit_tri_solve_t(k, n, w, 0);
+    ifit_llt_solve(k, n, w, 0);
     const float len = sqrtf(ifit_dot(w, w, n));
     if (!(ifit_positive(len) && len <= FLT_MAX)) {
       return 0;

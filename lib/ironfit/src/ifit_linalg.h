@@ -60,13 +60,20 @@ static inline uint8_t ifit_chol(float *a, uint8_t n) {
 /* Solves with the trailing block (rows and columns off .. n - 1) of a
  * packed lower-triangular n x n matrix L with a positive diagonal (off = 0:
  * all of it), in place on b, which holds n - off floats: forward
- * substitution L y = b, and back substitution L^T x = b. */
-void ifit_tri_solve_dir(const float *l, uint8_t n, float *b, uint8_t off, uint8_t transposed);
+ * substitution L y = b (passes bit 0), then back substitution L^T x = b
+ * (bit 1); both: a solve with L L^T in one call. */
+#define IFIT_TRI_FORWARD 1u
+#define IFIT_TRI_BACK    2u
+void ifit_tri_solve_dir(const float *l, uint8_t n, float *b, uint8_t off, uint8_t passes);
 static inline void ifit_tri_solve(const float *l, uint8_t n, float *b, uint8_t off) {
-  ifit_tri_solve_dir(l, n, b, off, 0);
+  ifit_tri_solve_dir(l, n, b, off, IFIT_TRI_FORWARD);
 }
 static inline void ifit_tri_solve_t(const float *l, uint8_t n, float *b, uint8_t off) {
-  ifit_tri_solve_dir(l, n, b, off, 1);
+  ifit_tri_solve_dir(l, n, b, off, IFIT_TRI_BACK);
+}
+/* (L L^T)^-1 b: forward, then back substitution. */
+static inline void ifit_llt_solve(const float *l, uint8_t n, float *b, uint8_t off) {
+  ifit_tri_solve_dir(l, n, b, off, IFIT_TRI_FORWARD | IFIT_TRI_BACK);
 }
 
 /* Squared Frobenius norm of the packed symmetric a, or of its off-diagonal

@@ -346,8 +346,7 @@ IFIT_NEAR_FP IFIT_NOINLINE float ifit_error_deg(const ifit_reduced *r, const ifi
       break;
     }
     ifit_axpy(z, z, 1.0f / norm - 1.0f, m);  /* z / norm; a zero norm ends in NaN, refused */
-    ifit_tri_solve(r->f, n, z, off);
-    ifit_tri_solve_t(r->f, n, z, off);
+    ifit_llt_solve(r->f, n, z, off);
   }
   return IFIT_ERROR_DEG * sqrtf(fabsf(unexplained) * norm / (y2 * (float)n_samples));
 }
