@@ -61,9 +61,10 @@ static void zero_numbers(ifit_result *out) {
 static const uint8_t COV_SUMS[IFIT_PK_SIZE(3)][3] IFIT_FLASH = {
     {4, 1, 1}, {5, 1, 2}, {7, 2, 2}, {6, 1, 3}, {8, 2, 3}, {9, 3, 3}};
 
-/* The centred second moments xx + yy (+ zz for dim 3), sums 4, 7, 9. */
-IFIT_NEAR_FP IFIT_NOINLINE static float squares(const float *mu, uint8_t dim) {
-  return mu[4] + mu[7] + (dim == 3 ? mu[9] : 0.0f);
+/* The centred second moments xx + yy (+ zz for dim 3), sums 4, 7, 9: the
+ * sign rule's trace walk (ifit_sum3) from sum 4. */
+IFIT_NOINLINE static float squares(const float *mu, uint8_t dim) {
+  return ifit_sum3(mu + 4, 3, dim);
 }
 
 /* all_alike, collinear or coplanar from the sample covariance (x-y only

@@ -50,6 +50,10 @@ IFIT_NOINLINE uint8_t ifit_exp_bits(float x) {
   return (uint8_t)((uint8_t)(b >> 24) << 1 | (uint8_t)(b >> 16) >> 7);
 }
 
+IFIT_NEAR_FP IFIT_NOINLINE float ifit_sum3(const float *a, uint8_t mid, uint8_t dim) {
+  return a[0] + a[mid] + (dim == 3 ? a[5] : 0.0f);
+}
+
 IFIT_NOINLINE uint8_t ifit_pk(uint8_t i, uint8_t j) {
   return i >= j ? IFIT_PK(i, j) : IFIT_PK(j, i);
 }

@@ -38,6 +38,11 @@ float ifit_max(float lo, float x);
  * the float's bits, without libm's frexp. */
 uint8_t ifit_exp_bits(float x);
 
+/* a[0] + a[mid] + a[5], without a[5] for dim 2: the trace of a packed
+ * 3 x 3 (or 2 x 2) matrix (mid 2), and the centred moments xx + yy (+ zz)
+ * from &mu[4] (mid 3), in that order of the adds. */
+float ifit_sum3(const float *a, uint8_t mid, uint8_t dim);
+
 /* Packed index of symmetric element (i, j) in either order. */
 uint8_t ifit_pk(uint8_t i, uint8_t j);
 

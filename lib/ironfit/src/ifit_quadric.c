@@ -21,7 +21,7 @@
 IFIT_NEAR_FP static float signed_copy(const float *v, uint8_t dim, float *out, uint8_t count) {
   /* negation flips the sign bit, the top bit of a float's last byte
    * (little-endian, like ifit_i96): decided once, applied bytewise */
-  const float trace = v[0] + v[2] + (dim == 3 ? v[5] : 0.0f);
+  const float trace = ifit_sum3(v, 2, dim);
   const uint8_t sign = (uint8_t)(ifit_positive(-trace) << 7);
   const uint8_t *s = (const uint8_t *)v;
   uint8_t *d = (uint8_t *)out;
