@@ -206,16 +206,28 @@ IFIT_NOINLINE void ifit_mom_centred_sums(const ifit_moments *m, const int16_t c[
    * (1..4) adds t S[.., a - 1, ..] to every S[.., a, ..] with a >= r, higher
    * powers first (reverse canonical order), so S'[a] = sum_i C(a, i)
    * t^(a-i) S[i] on every line of sums at once. |v - c| <= 65535, so every
-   * intermediate is below 2^80 in magnitude. */
+   * intermediate is below 2^80 in magnitude.
+   * Sum i = DEGREE_OFFSET[d] + TRIANGLE[k] + pos holds x^(d-k) y^(k-pos)
+   * z^pos (ifit_mom_index), so one power less of x, y or z is the sum
+   * tri = TRIANGLE[d] (the sums of degree d - 1), tri + k, tri + k + 1
+   * before it; walking the sums down in that (d, k, pos) order needs no
+   * index to exponent conversion. */
   for (uint8_t axis = 0; axis < 3; axis++) {
     const int32_t t = -(int32_t)c[axis];
     for (uint8_t r = 1; t != 0 && r <= 4; r++) {
-      for (uint8_t i = IFIT_MOM_COUNT; i-- > 0;) {
-        uint8_t e[3];
-        (void)ifit_mom_exponent(i, e);
-        if (e[axis] >= r) {
-          e[axis]--;
-          ifit_i96_mul_add(&s[i], &s[ifit_mom_index(e[0], e[1], e[2])], t);
+      ifit_i96 *si = s + IFIT_MOM_COUNT;
+      uint8_t tri = 15;  /* the sums of degree d: (d + 1) (d + 2) / 2 */
+      for (uint8_t d = 5; d-- > 0;) {
+        tri = (uint8_t)(tri - d - 1u);  /* now those of degree d - 1 */
+        for (uint8_t k = (uint8_t)(d + 1); k-- > 0;) {
+          for (uint8_t pos = (uint8_t)(k + 1); pos-- > 0;) {
+            si--;
+            const uint8_t e[3] = {(uint8_t)(d - k), (uint8_t)(k - pos), pos};
+            if (e[axis] >= r) {
+              const uint8_t back = (uint8_t)(tri + (axis ? k + axis - 1u : 0u));
+              ifit_i96_mul_add(si, si - back, t);
+            }
+          }
         }
       }
     }
