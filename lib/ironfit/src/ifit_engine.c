@@ -9,6 +9,7 @@
 #include <string.h>
 
 #include "ifit_fit_int.h"
+#include "ifit_i96.h"   /* ifit_mul16 */
 #include "ifit_pgm.h"
 #include "ifit_probe.h"
 #include "ifit_shell.h"
@@ -233,11 +234,12 @@ ifit_eng_status ifit_engine_start(ifit_engine *e, uint8_t model, uint16_t target
 }
 
 /* (g / 64 of rh)^2 for rh < 32768, g <= 112: under 2^32. The root is
- * taken in halves of rh's unit (under 2^15) and squared signed, as 16 x
- * 16-bit products: an unsigned one is a 32 x 32 here (libgcc's __mulsi3). */
+ * taken in halves of rh's unit (under 2^15) and squared as a 16 x 16-bit
+ * product (ifit_mul16: written inline, an unsigned one is a 32 x 32 here,
+ * libgcc's __mulsi3). */
 static IFIT_NOINLINE uint32_t band_sq(uint16_t rh, uint8_t g) {
-  const int16_t v = (int16_t)(((uint32_t)rh * g) >> 7);
-  return (uint32_t)((int32_t)v * v) << 2;
+  const uint16_t v = (uint16_t)(((uint32_t)rh * g) >> 7);
+  return ifit_mul16(v, v) << 2;
 }
 
 /* 1 when h (counts from the anchor's centre, each within +-65535) lies
@@ -248,7 +250,8 @@ IFIT_AFTER_FP static IFIT_NOINLINE uint8_t outlier(const ifit_engine *e, const i
   uint32_t d2 = 0;
   for (const int32_t *end = h + 3; h != end; h++) {
     const int16_t q = (int16_t)(*h >> 1);  /* arithmetic on AVR and hosts */
-    d2 += (uint32_t)((int32_t)q * q);
+    const uint16_t a = q < 0 ? (uint16_t)(0u - (uint16_t)q) : (uint16_t)q;  /* |q| */
+    d2 += ifit_mul16(a, a);
   }
   const uint16_t rh = e->anchor_r >> 1;
   return d2 < band_sq(rh, e->gate_lo) || d2 > band_sq(rh, e->gate_hi);

@@ -38,9 +38,9 @@ void ifit_i96_add_i64(ifit_i96 *acc, int64_t v) {
   ifit_i96_add_bytes(acc, &x, I96_BYTES);
 }
 
-/* 16 x 16 -> 32 bits; out of line, or avr-gcc widens it to a 32 x 32 call.
- * Next to libgcc's multiply (IFIT_NEAR_FP): a 2-byte jump to it. */
-IFIT_NEAR_FP IFIT_NOINLINE static uint32_t mul16(uint16_t a, uint16_t b) {
+/* Out of line (ifit_i96.h). Next to libgcc's multiply (IFIT_NEAR_FP): a
+ * 2-byte jump to it. */
+IFIT_NEAR_FP IFIT_NOINLINE uint32_t ifit_mul16(uint16_t a, uint16_t b) {
   return (uint32_t)a * b;
 }
 
@@ -57,7 +57,7 @@ void ifit_i96_mul_add(ifit_i96 *acc, const ifit_i96 *x, int32_t t) {
   uint32_t prod = 0;  /* product so far, shifted down by the bytes done */
   uint16_t sum = neg;
   for (uint8_t i = 0; i < I96_BYTES; i++) {
-    prod += mul16(b[i], mag);
+    prod += ifit_mul16(b[i], mag);
     sum = (uint16_t)(sum + a[i] + (uint8_t)((uint8_t)prod ^ flip));
     a[i] = (uint8_t)sum;
     sum >>= 8;

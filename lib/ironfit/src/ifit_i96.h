@@ -31,6 +31,9 @@ void    ifit_i96_add_i64(ifit_i96 *acc, int64_t v);
 /* acc += x * t for |t| <= 65535 */
 void    ifit_i96_mul_add(ifit_i96 *acc, const ifit_i96 *x, int32_t t);
 uint8_t ifit_i96_is_zero(const ifit_i96 *v);
+/* a b, 16 x 16 -> 32 bits in one library multiply (inlined into a loop,
+ * avr-gcc widens it to a 32 x 32 call); the engine's squares use it too. */
+uint32_t ifit_mul16(uint16_t a, uint16_t b);
 /* Nearest float (ties to even): the one rounding docs/MODELS.md allows. */
 float   ifit_i96_to_float(const ifit_i96 *v);
 
