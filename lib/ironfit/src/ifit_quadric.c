@@ -96,7 +96,7 @@ IFIT_NEAR_FP IFIT_NOINLINE static uint8_t plausible(const float *e, uint8_t n) {
 }
 
 /* Out of line: see solve_quadric in ifit_fit.c (flash). */
-IFIT_AFTER_FP IFIT_NOINLINE ifit_status ifit_quadric_calibrate(const ifit_quadric *q,
+IFIT_NEAR_FP IFIT_NOINLINE ifit_status ifit_quadric_calibrate(const ifit_quadric *q,
                                                                const int16_t c[3], int8_t k,
                                                                ifit_result *out, float *s_out) {
   const uint8_t n = q->dim;
