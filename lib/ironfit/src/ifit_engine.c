@@ -19,8 +19,7 @@
 static const char STATE_NAMES[] IFIT_FLASH = "idle\0collecting\0done\0failed\0unknown";
 
 const char *ifit_engine_state_name(uint8_t state) {
-  return ifit_shell_nth(STATE_NAMES, IFIT_ENG_STATE_COUNT + 1u,
-                        state < IFIT_ENG_STATE_COUNT ? state : IFIT_ENG_STATE_COUNT);
+  return ifit_flash_nth(STATE_NAMES, state < IFIT_ENG_STATE_COUNT ? state : IFIT_ENG_STATE_COUNT);
 }
 
 /* Two characters each, NUL-separated, in hint order. */
