@@ -90,7 +90,7 @@ IFIT_AFTER_FP static IFIT_NOINLINE uint8_t far_from(const int16_t ref[3], const 
 /* (uint16_t)y for 0.5 <= y < 65536, from the float's bits (exponent 126
  * to 142): the conversion's result without libgcc's float to integer
  * routine, linked for this one use. */
-static IFIT_NOINLINE uint16_t trunc_u16(float y) {
+IFIT_AFTER_FP static IFIT_NOINLINE uint16_t trunc_u16(float y) {
   uint32_t b;
   memcpy(&b, &y, sizeof b);
   uint16_t m = (uint16_t)((uint16_t)(b >> 8) | 0x8000u);  /* the significand's top 16 bits */
@@ -236,7 +236,7 @@ ifit_eng_status ifit_engine_start(ifit_engine *e, uint8_t model, uint16_t target
  * taken in halves of rh's unit (under 2^15) and squared as a 16 x 16-bit
  * product (ifit_mul16: written inline, an unsigned one is a 32 x 32 here,
  * libgcc's __mulsi3). */
-static IFIT_NOINLINE uint32_t band_sq(uint16_t rh, uint8_t g) {
+IFIT_AFTER_FP static IFIT_NOINLINE uint32_t band_sq(uint16_t rh, uint8_t g) {
   const uint16_t v = (uint16_t)(((uint32_t)rh * g) >> 7);
   return ifit_mul16(v, v) << 2;
 }
@@ -260,7 +260,7 @@ IFIT_AFTER_FP static IFIT_NOINLINE uint8_t outlier(const ifit_engine *e, const i
  * anchor, not auto's planar one (auto falls back to it when the sphere
  * finds the data coplanar, which a first tilt about one axis also is: the
  * plane's circle then says nothing of the 3-D samples to come). */
-static IFIT_NOINLINE uint8_t gating(const ifit_engine *e) {
+IFIT_AFTER_FP static IFIT_NOINLINE uint8_t gating(const ifit_engine *e) {
   return e->source == IFIT_ENG_SRC_SENSOR && e->anchor_r != 0u &&
          (e->anchor_model == IFIT_MODEL_SPHERE || e->model == IFIT_MODEL_PLANAR);
 }

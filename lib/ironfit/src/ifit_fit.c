@@ -63,7 +63,7 @@ static const uint8_t COV_SUMS[IFIT_PK_SIZE(3)][3] IFIT_FLASH = {
 
 /* The centred second moments xx + yy (+ zz for dim 3), sums 4, 7, 9: the
  * sign rule's trace walk (ifit_sum3) from sum 4. */
-IFIT_NOINLINE static float squares(const float *mu, uint8_t dim) {
+IFIT_NEAR_FP IFIT_NOINLINE static float squares(const float *mu, uint8_t dim) {
   return ifit_sum3(mu + 4, 3, dim);
 }
 

@@ -75,7 +75,7 @@ uint8_t ifit_i96_is_zero(const ifit_i96 *v) {
 }
 
 /* Magnitude of v as 12 unsigned bytes; returns 1 if v < 0. */
-static uint8_t magnitude(const ifit_i96 *v, uint8_t m[I96_BYTES]) {
+IFIT_AFTER_FP static uint8_t magnitude(const ifit_i96 *v, uint8_t m[I96_BYTES]) {
   const uint8_t *b = (const uint8_t *)v->w;
   const uint8_t neg = (uint8_t)(b[I96_BYTES - 1] >> 7);
   const uint8_t flip = (uint8_t)-neg;

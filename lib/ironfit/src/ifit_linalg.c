@@ -18,7 +18,7 @@
 /* The helpers below are IFIT_NOINLINE: with -flto avr-gcc would copy each
  * into every caller, which costs more flash than the calls (measured). */
 
-uint8_t ifit_finite(const float *x, uint8_t n) {
+IFIT_AFTER_FP uint8_t ifit_finite(const float *x, uint8_t n) {
   while (n--) {
     if (!isfinite(*x++)) {
       return 0;
@@ -44,7 +44,7 @@ IFIT_NOINLINE float ifit_max(float lo, float x) {
   return lo;
 }
 
-IFIT_NOINLINE uint8_t ifit_exp_bits(float x) {
+IFIT_AFTER_FP IFIT_NOINLINE uint8_t ifit_exp_bits(float x) {
   uint32_t b;
   memcpy(&b, &x, sizeof b);
   return (uint8_t)((uint8_t)(b >> 24) << 1 | (uint8_t)(b >> 16) >> 7);
@@ -54,7 +54,7 @@ IFIT_NEAR_FP IFIT_NOINLINE float ifit_sum3(const float *a, uint8_t mid, uint8_t 
   return a[0] + a[mid] + (dim == 3 ? a[5] : 0.0f);
 }
 
-IFIT_NOINLINE uint8_t ifit_pk(uint8_t i, uint8_t j) {
+IFIT_NEAR_FP IFIT_NOINLINE uint8_t ifit_pk(uint8_t i, uint8_t j) {
   return i >= j ? IFIT_PK(i, j) : IFIT_PK(j, i);
 }
 

@@ -180,7 +180,8 @@ void ifit_scatter(const ifit_wmom *w, ifit_model model, ifit_reduced *r) {
 }
 
 /* Out of line: see solve_quadric in ifit_fit.c (flash). */
-IFIT_NOINLINE ifit_status ifit_reduce(const ifit_wmom *w, ifit_model model, ifit_reduced *r) {
+IFIT_NEAR_FP IFIT_NOINLINE ifit_status ifit_reduce(const ifit_wmom *w, ifit_model model,
+                                                ifit_reduced *r) {
   /* Where float32 cannot make M + delta I positive definite with the plain
    * ridge, the floor: the second try starts again from the moments, as the
    * first one's factorisation overwrote S. */
@@ -198,7 +199,8 @@ IFIT_NOINLINE ifit_status ifit_reduce(const ifit_wmom *w, ifit_model model, ifit
 }
 
 #if IFIT_ALS
-IFIT_NOINLINE float ifit_raw_mean_square(const ifit_wmom *w, const float v[IFIT_NV]) {
+IFIT_NEAR_FP IFIT_NOINLINE float ifit_raw_mean_square(const ifit_wmom *w,
+                                                      const float v[IFIT_NV]) {
   ifit_denoise(IFIT_WMOM_CD(w), 0.0f);
   float sum = 0.0f;
   for (uint8_t i = 0; i < 10; i++) {
@@ -214,7 +216,7 @@ IFIT_NOINLINE float ifit_raw_mean_square(const ifit_wmom *w, const float v[IFIT_
 /* x <- C x in place (p floats), C one row of C_TABLE: within the leading
  * block x_m <- d_m x_m + off (sum of the block), below it d_m x_m. The d
  * and off of the table are 0 or powers of two: exact products. */
-IFIT_NEAR_FP IFIT_NOINLINE static void apply_c(const int8_t *c, float *x, uint8_t p) {
+IFIT_AFTER_FP IFIT_NOINLINE static void apply_c(const int8_t *c, float *x, uint8_t p) {
   const uint8_t blk = (uint8_t)ifit_flash_i8(&c[C_BLK]);
   float sum = 0.0f;
   for (uint8_t m = 0; m < blk; m++) {
@@ -235,7 +237,7 @@ IFIT_NEAR_FP IFIT_NOINLINE static void apply_c(const int8_t *c, float *x, uint8_
  * L1^-1 (-C) L1^-T e_i, and by symmetry its entries 0..i are row i of the
  * packed -K. Each column is made in the storage of the last row (written
  * last). */
-static void build_k(const ifit_reduced *r, const int8_t *c, float *k) {
+IFIT_NEAR_FP static void build_k(const ifit_reduced *r, const int8_t *c, float *k) {
   IFIT_SAVES("r17");
   const uint8_t p = r->p;
   float *x = k + IFIT_PK(p - 1, 0);
