@@ -312,12 +312,11 @@ IFIT_AFTER_FP IFIT_NO_SHRINK_WRAP ifit_eng_status ifit_engine_add(ifit_engine *e
   } else {
     e->gate_run = 0;  /* inside the band (or not gated): the gate closes again */
   }
+  /* the update without ifit_mom_add's check: target_reached above saw the
+   * sums below their limit of IFIT_MOM_MAX_N samples */
   IFIT_MARK_BEGIN(IFIT_MARK_ACCUM);
-  const ifit_status st = ifit_mom_add(&e->mom, x, y, z);
+  ifit_mom_accumulate(&e->mom, x, y, z);
   IFIT_MARK_END(IFIT_MARK_ACCUM);
-  if (st != IFIT_OK) {
-    return IFIT_ENG_TARGET;  /* cannot happen below the limit; stop either way */
-  }
   if (e->anchor_r != 0u) {  /* bin the direction about the anchor */
     (void)ifit_cov_add_counts(&e->cov, h);
   }
