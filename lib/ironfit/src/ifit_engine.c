@@ -61,7 +61,7 @@ static IFIT_NOINLINE float fraction_of(const ifit_engine *e, uint8_t *hint) {
 /* Everything but the state to init's values (start then sets its own):
  * empty sums and bins (what ifit_mom_init and ifit_cov_init do: all bytes
  * 0), no anchor, no residual; auto, sensor, no target. */
-static void reset(ifit_engine *e) {
+IFIT_NOINLINE static void reset(ifit_engine *e) {
   memset(&e->model, 0, sizeof *e - offsetof(ifit_engine, model));
   e->anchor_model = IFIT_MODEL_SPHERE;
   e->residual = -1.0f;
@@ -108,7 +108,7 @@ IFIT_AFTER_FP static IFIT_NOINLINE uint16_t trunc_u16(float y) {
  * widest band (8..112): the estimate's radius +- (4 spreads, the spreads
  * its centre is unsure by, 1/32 of its radius, and the binning centre's
  * lag, 2). */
-IFIT_AFTER_FP static IFIT_NOINLINE void set_band(ifit_engine *e, uint16_t radius, float residual) {
+IFIT_AFTER_FP static void set_band(ifit_engine *e, uint16_t radius, float residual) {
   uint8_t lo = 8u, hi = 112u, hint;
   /* until the bins say half the directions were seen, the widest band: an
    * estimate from a ring (a yaw turn first) fits it well but not the tilts */

@@ -333,7 +333,7 @@ typedef struct {
 } newest;
 
 /* base + size <= 65536, written as 16-bit arithmetic (size >= 144 > 0). */
-static uint8_t store_ok(const ifit_rec_store *st) {
+IFIT_NOINLINE static uint8_t store_ok(const ifit_rec_store *st) {
   return st && st->read && st->write && st->size >= IFIT_REC_SLOTS * IFIT_REC_SIZE &&
          st->base <= (uint16_t)(0u - st->size);
 }
