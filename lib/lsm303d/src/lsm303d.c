@@ -144,7 +144,7 @@ static lsm303d_status read_regs(const lsm303d_dev *dev, uint8_t reg, uint8_t *bu
   return xfer(dev, reg, buf, len, 0);
 }
 
-static NOINLINE lsm303d_status write_reg(const lsm303d_dev *dev, uint8_t reg, uint8_t value) {
+static lsm303d_status write_reg(const lsm303d_dev *dev, uint8_t reg, uint8_t value) {
   return xfer(dev, reg, &value, 1, 1);
 }
 
