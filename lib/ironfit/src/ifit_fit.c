@@ -327,6 +327,9 @@ typedef char ifit_work_fits[sizeof(ifit_centred) <= IFIT_FIT_WORK_BYTES ? 1 : -1
  * the predicted error and (IFIT_ALS) the noise-bias correction. */
 static ifit_status fit_work(const ifit_moments *m, ifit_model model, ifit_result *out, void *work,
                             uint8_t final) {
+#if IFIT_ALS
+  IFIT_SAVES("r12");  /* closes the gap in r10..r17 (see ifit_pgm.h) */
+#endif
   if (out == NULL) {
     return IFIT_E_BAD_ARG;
   }
