@@ -115,12 +115,13 @@ IFIT_NEAR_FP void ifit_tri_solve_dir(const float *l, uint8_t n, float *b, uint8_
     for (uint8_t step = 0; step < m; step++) {
       const uint8_t i = transposed ? (uint8_t)(m - 1u - step) : step;
       const float *ri = elem((float *)l, (uint8_t)(off + i), off);  /* row off + i from column off */
+      float *bi = b + i;
       if (!transposed) {
-        b[i] -= ifit_dot(ri, b, i);
+        *bi -= ifit_dot(ri, b, i);
       }
-      b[i] /= ri[i];
+      *bi /= ri[i];
       if (transposed) {
-        ifit_axpy(b, ri, -b[i], i);
+        ifit_axpy(b, ri, -*bi, i);
       }
     }
   }
