@@ -136,10 +136,11 @@ IFIT_NEAR_FP IFIT_NOINLINE ifit_status ifit_quadric_calibrate(const ifit_quadric
       y[j] = ui[j] * t[j];
     }
     const float *uj = u;
-    for (uint8_t j = 0; j <= i; j++, uj += n) {
+    float *row = out->a_inv + 3 * i, *col = out->a_inv + i;  /* a_ij, a_ji */
+    for (uint8_t j = 0; j <= i; j++, uj += n, col += 3) {
       const float a = ifit_dot(y, uj, n);
-      out->a_inv[i * 3 + j] = a;
-      out->a_inv[j * 3 + i] = a;  /* symmetric */
+      *row++ = a;
+      *col = a;  /* symmetric */
     }
   }
   /* the geometric mean of the radii; planar's z is scaled by it, not offset */
