@@ -9,6 +9,7 @@
 #include <string.h>
 
 #include "ifit_fit_int.h"
+#include "ifit_i96.h"   /* ifit_mul16 */
 #include "ifit_pgm.h"
 #include "ifit_probe.h"
 #include "ifit_shell.h"
@@ -18,8 +19,7 @@
 static const char STATE_NAMES[] IFIT_FLASH = "idle\0collecting\0done\0failed\0unknown";
 
 const char *ifit_engine_state_name(uint8_t state) {
-  return ifit_shell_nth(STATE_NAMES, IFIT_ENG_STATE_COUNT + 1u,
-                        state < IFIT_ENG_STATE_COUNT ? state : IFIT_ENG_STATE_COUNT);
+  return ifit_flash_nth(STATE_NAMES, state < IFIT_ENG_STATE_COUNT ? state : IFIT_ENG_STATE_COUNT);
 }
 
 /* Two characters each, NUL-separated, in hint order. */
@@ -61,7 +61,7 @@ static IFIT_NOINLINE float fraction_of(const ifit_engine *e, uint8_t *hint) {
 /* Everything but the state to init's values (start then sets its own):
  * empty sums and bins (what ifit_mom_init and ifit_cov_init do: all bytes
  * 0), no anchor, no residual; auto, sensor, no target. */
-static void reset(ifit_engine *e) {
+IFIT_NOINLINE static void reset(ifit_engine *e) {
   memset(&e->model, 0, sizeof *e - offsetof(ifit_engine, model));
   e->anchor_model = IFIT_MODEL_SPHERE;
   e->residual = -1.0f;
@@ -90,7 +90,7 @@ IFIT_AFTER_FP static IFIT_NOINLINE uint8_t far_from(const int16_t ref[3], const 
 /* (uint16_t)y for 0.5 <= y < 65536, from the float's bits (exponent 126
  * to 142): the conversion's result without libgcc's float to integer
  * routine, linked for this one use. */
-static IFIT_NOINLINE uint16_t trunc_u16(float y) {
+IFIT_AFTER_FP static IFIT_NOINLINE uint16_t trunc_u16(float y) {
   uint32_t b;
   memcpy(&b, &y, sizeof b);
   uint16_t m = (uint16_t)((uint16_t)(b >> 8) | 0x8000u);  /* the significand's top 16 bits */
@@ -108,7 +108,7 @@ static IFIT_NOINLINE uint16_t trunc_u16(float y) {
  * widest band (8..112): the estimate's radius +- (4 spreads, the spreads
  * its centre is unsure by, 1/32 of its radius, and the binning centre's
  * lag, 2). */
-IFIT_AFTER_FP static IFIT_NOINLINE void set_band(ifit_engine *e, uint16_t radius, float residual) {
+IFIT_AFTER_FP static void set_band(ifit_engine *e, uint16_t radius, float residual) {
   uint8_t lo = 8u, hi = 112u, hint;
   /* until the bins say half the directions were seen, the widest band: an
    * estimate from a ring (a yaw turn first) fits it well but not the tilts */
@@ -233,11 +233,12 @@ ifit_eng_status ifit_engine_start(ifit_engine *e, uint8_t model, uint16_t target
 }
 
 /* (g / 64 of rh)^2 for rh < 32768, g <= 112: under 2^32. The root is
- * taken in halves of rh's unit (under 2^15) and squared signed, as 16 x
- * 16-bit products: an unsigned one is a 32 x 32 here (libgcc's __mulsi3). */
-static IFIT_NOINLINE uint32_t band_sq(uint16_t rh, uint8_t g) {
-  const int16_t v = (int16_t)(((uint32_t)rh * g) >> 7);
-  return (uint32_t)((int32_t)v * v) << 2;
+ * taken in halves of rh's unit (under 2^15) and squared as a 16 x 16-bit
+ * product (ifit_mul16: written inline, an unsigned one is a 32 x 32 here,
+ * libgcc's __mulsi3). */
+IFIT_AFTER_FP static IFIT_NOINLINE uint32_t band_sq(uint16_t rh, uint8_t g) {
+  const uint16_t v = (uint16_t)(((uint32_t)rh * g) >> 7);
+  return ifit_mul16(v, v) << 2;
 }
 
 /* 1 when h (counts from the anchor's centre, each within +-65535) lies
@@ -248,7 +249,8 @@ IFIT_AFTER_FP static IFIT_NOINLINE uint8_t outlier(const ifit_engine *e, const i
   uint32_t d2 = 0;
   for (const int32_t *end = h + 3; h != end; h++) {
     const int16_t q = (int16_t)(*h >> 1);  /* arithmetic on AVR and hosts */
-    d2 += (uint32_t)((int32_t)q * q);
+    const uint16_t a = q < 0 ? (uint16_t)(0u - (uint16_t)q) : (uint16_t)q;  /* |q| */
+    d2 += ifit_mul16(a, a);
   }
   const uint16_t rh = e->anchor_r >> 1;
   return d2 < band_sq(rh, e->gate_lo) || d2 > band_sq(rh, e->gate_hi);
@@ -258,7 +260,7 @@ IFIT_AFTER_FP static IFIT_NOINLINE uint8_t outlier(const ifit_engine *e, const i
  * anchor, not auto's planar one (auto falls back to it when the sphere
  * finds the data coplanar, which a first tilt about one axis also is: the
  * plane's circle then says nothing of the 3-D samples to come). */
-static IFIT_NOINLINE uint8_t gating(const ifit_engine *e) {
+IFIT_AFTER_FP static IFIT_NOINLINE uint8_t gating(const ifit_engine *e) {
   return e->source == IFIT_ENG_SRC_SENSOR && e->anchor_r != 0u &&
          (e->anchor_model == IFIT_MODEL_SPHERE || e->model == IFIT_MODEL_PLANAR);
 }
@@ -310,12 +312,11 @@ IFIT_AFTER_FP IFIT_NO_SHRINK_WRAP ifit_eng_status ifit_engine_add(ifit_engine *e
   } else {
     e->gate_run = 0;  /* inside the band (or not gated): the gate closes again */
   }
+  /* the update without ifit_mom_add's check: target_reached above saw the
+   * sums below their limit of IFIT_MOM_MAX_N samples */
   IFIT_MARK_BEGIN(IFIT_MARK_ACCUM);
-  const ifit_status st = ifit_mom_add(&e->mom, x, y, z);
+  ifit_mom_accumulate(&e->mom, x, y, z);
   IFIT_MARK_END(IFIT_MARK_ACCUM);
-  if (st != IFIT_OK) {
-    return IFIT_ENG_TARGET;  /* cannot happen below the limit; stop either way */
-  }
   if (e->anchor_r != 0u) {  /* bin the direction about the anchor */
     (void)ifit_cov_add_counts(&e->cov, h);
   }

@@ -61,9 +61,10 @@ static void zero_numbers(ifit_result *out) {
 static const uint8_t COV_SUMS[IFIT_PK_SIZE(3)][3] IFIT_FLASH = {
     {4, 1, 1}, {5, 1, 2}, {7, 2, 2}, {6, 1, 3}, {8, 2, 3}, {9, 3, 3}};
 
-/* The centred second moments xx + yy (+ zz for dim 3), sums 4, 7, 9. */
+/* The centred second moments xx + yy (+ zz for dim 3), sums 4, 7, 9: the
+ * sign rule's trace walk (ifit_sum3) from sum 4. */
 IFIT_NEAR_FP IFIT_NOINLINE static float squares(const float *mu, uint8_t dim) {
-  return mu[4] + mu[7] + (dim == 3 ? mu[9] : 0.0f);
+  return ifit_sum3(mu + 4, 3, dim);
 }
 
 /* all_alike, collinear or coplanar from the sample covariance (x-y only
@@ -106,15 +107,15 @@ IFIT_NEAR_FP static ifit_status shape(const ifit_centred *cd, uint8_t dim) {
 }
 
 /* k = round(log2 sigma): sigma^2 in [2^(2k-1), 2^(2k+1)), i.e. k is
- * floor(E / 2) for sigma^2 = f 2^E, f in [1/2, 1). Out of line where the
- * noise bound calls it too. */
+ * floor(E / 2) for sigma^2 = f 2^E, f in [1/2, 1): E = B - 126 for the
+ * biased exponent B of a normal sigma^2, and a positive one is (exact
+ * sums of integers over n <= 65535: at least 2^-16). Out of line where
+ * the noise bound calls it too. */
 #if IFIT_ALS
 IFIT_NOINLINE
 #endif
 static int8_t scale_exponent(float sigma2) {
-  int e;
-  (void)frexpf(sigma2, &e);
-  return (int8_t)((e + 256) / 2 - 128);  /* floor(e / 2): |e| <= 150 */
+  return (int8_t)((ifit_exp_bits(sigma2) >> 1) - 63);  /* floor((B - 126) / 2) */
 }
 
 /* The model's quadric in w coordinates, solved by the branch rule of
@@ -326,6 +327,9 @@ typedef char ifit_work_fits[sizeof(ifit_centred) <= IFIT_FIT_WORK_BYTES ? 1 : -1
  * the predicted error and (IFIT_ALS) the noise-bias correction. */
 static ifit_status fit_work(const ifit_moments *m, ifit_model model, ifit_result *out, void *work,
                             uint8_t final) {
+#if IFIT_ALS
+  IFIT_SAVES("r12");  /* closes the gap in r10..r17 (see ifit_pgm.h) */
+#endif
   if (out == NULL) {
     return IFIT_E_BAD_ARG;
   }

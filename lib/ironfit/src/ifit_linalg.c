@@ -18,7 +18,7 @@
 /* The helpers below are IFIT_NOINLINE: with -flto avr-gcc would copy each
  * into every caller, which costs more flash than the calls (measured). */
 
-uint8_t ifit_finite(const float *x, uint8_t n) {
+IFIT_AFTER_FP uint8_t ifit_finite(const float *x, uint8_t n) {
   while (n--) {
     if (!isfinite(*x++)) {
       return 0;
@@ -44,7 +44,17 @@ IFIT_NOINLINE float ifit_max(float lo, float x) {
   return lo;
 }
 
-IFIT_NOINLINE uint8_t ifit_pk(uint8_t i, uint8_t j) {
+IFIT_AFTER_FP IFIT_NOINLINE uint8_t ifit_exp_bits(float x) {
+  uint32_t b;
+  memcpy(&b, &x, sizeof b);
+  return (uint8_t)((uint8_t)(b >> 24) << 1 | (uint8_t)(b >> 16) >> 7);
+}
+
+IFIT_NEAR_FP IFIT_NOINLINE float ifit_sum3(const float *a, uint8_t mid, uint8_t dim) {
+  return a[0] + a[mid] + (dim == 3 ? a[5] : 0.0f);
+}
+
+IFIT_NEAR_FP IFIT_NOINLINE uint8_t ifit_pk(uint8_t i, uint8_t j) {
   return i >= j ? IFIT_PK(i, j) : IFIT_PK(j, i);
 }
 
@@ -93,20 +103,26 @@ IFIT_NEAR_FP IFIT_NOINLINE static float *elem(float *a, uint8_t i, uint8_t j) {
   return a + ifit_pk(i, j);
 }
 
-IFIT_NEAR_FP void ifit_tri_solve_dir(const float *l, uint8_t n, float *b, uint8_t off, uint8_t transposed) {
+IFIT_NEAR_FP void ifit_tri_solve_dir(const float *l, uint8_t n, float *b, uint8_t off, uint8_t passes) {
   /* Forward: row i of L against the x_j found so far. Back substitution is
    * column-oriented: once x_i is known, row i of L (column i of L^T) is
    * taken out of the equations above it. */
   const uint8_t m = (uint8_t)(n - off);
-  for (uint8_t step = 0; step < m; step++) {
-    const uint8_t i = transposed ? (uint8_t)(m - 1u - step) : step;
-    const float *ri = elem((float *)l, (uint8_t)(off + i), off);  /* row off + i from column off */
-    if (!transposed) {
-      b[i] -= ifit_dot(ri, b, i);
+  for (uint8_t transposed = 0; transposed < 2; transposed++, passes >>= 1) {
+    if (!(passes & 1u)) {
+      continue;
     }
-    b[i] /= ri[i];
-    if (transposed) {
-      ifit_axpy(b, ri, -b[i], i);
+    for (uint8_t step = 0; step < m; step++) {
+      const uint8_t i = transposed ? (uint8_t)(m - 1u - step) : step;
+      const float *ri = elem((float *)l, (uint8_t)(off + i), off);  /* row off + i from column off */
+      float *bi = b + i;
+      if (!transposed) {
+        *bi -= ifit_dot(ri, b, i);
+      }
+      *bi /= ri[i];
+      if (transposed) {
+        ifit_axpy(b, ri, -*bi, i);
+      }
     }
   }
 }
@@ -216,8 +232,7 @@ uint8_t ifit_top_eigvec(float *k, uint8_t n, float mu_bound, float *w) {
   }
   float growth = 0.0f;
   for (uint8_t iter = 0; iter < IFIT_INVERSE_ITERATIONS; iter++) {
-    ifit_tri_solve(k, n, w, 0);
-    ifit_tri_solve_t(k, n, w, 0);
+    ifit_llt_solve(k, n, w, 0);
     const float len = sqrtf(ifit_dot(w, w, n));
     if (!(ifit_positive(len) && len <= FLT_MAX)) {
       return 0;

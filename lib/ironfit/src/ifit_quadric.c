@@ -21,7 +21,7 @@
 IFIT_NEAR_FP static float signed_copy(const float *v, uint8_t dim, float *out, uint8_t count) {
   /* negation flips the sign bit, the top bit of a float's last byte
    * (little-endian, like ifit_i96): decided once, applied bytewise */
-  const float trace = v[0] + v[2] + (dim == 3 ? v[5] : 0.0f);
+  const float trace = ifit_sum3(v, 2, dim);
   const uint8_t sign = (uint8_t)(ifit_positive(-trace) << 7);
   const uint8_t *s = (const uint8_t *)v;
   uint8_t *d = (uint8_t *)out;
@@ -66,9 +66,8 @@ uint8_t ifit_quadric_frobenius_stands(const float v[IFIT_NV], uint8_t any_ellips
  * cbrt costs 400 bytes of AVR flash): quadratic convergence, so a few
  * steps reach float precision for any exponent. */
 IFIT_AFTER_FP IFIT_NOINLINE static float cube_root(float x) {
-  IFIT_SAVES("r16");
-  int e;
-  (void)frexpf(x, &e);
+  /* frexpf's exponent for a normal x (the radii of a fit in counts are) */
+  const int16_t e = (int16_t)ifit_exp_bits(x) - 126;
   /* e / 3 toward zero, without a 16-bit signed division (linked for this
    * alone): |e| <= 149, and a / 3 = a 171 / 512 rounded down for any byte a */
   const uint8_t neg = (uint8_t)(-(e < 0));
@@ -97,7 +96,7 @@ IFIT_NEAR_FP IFIT_NOINLINE static uint8_t plausible(const float *e, uint8_t n) {
 }
 
 /* Out of line: see solve_quadric in ifit_fit.c (flash). */
-IFIT_AFTER_FP IFIT_NOINLINE ifit_status ifit_quadric_calibrate(const ifit_quadric *q,
+IFIT_NEAR_FP IFIT_NOINLINE ifit_status ifit_quadric_calibrate(const ifit_quadric *q,
                                                                const int16_t c[3], int8_t k,
                                                                ifit_result *out, float *s_out) {
   const uint8_t n = q->dim;
@@ -137,10 +136,11 @@ IFIT_AFTER_FP IFIT_NOINLINE ifit_status ifit_quadric_calibrate(const ifit_quadri
       y[j] = ui[j] * t[j];
     }
     const float *uj = u;
-    for (uint8_t j = 0; j <= i; j++, uj += n) {
+    float *row = out->a_inv + 3 * i, *col = out->a_inv + i;  /* a_ij, a_ji */
+    for (uint8_t j = 0; j <= i; j++, uj += n, col += 3) {
       const float a = ifit_dot(y, uj, n);
-      out->a_inv[i * 3 + j] = a;
-      out->a_inv[j * 3 + i] = a;  /* symmetric */
+      *row++ = a;
+      *col = a;  /* symmetric */
     }
   }
   /* the geometric mean of the radii; planar's z is scaled by it, not offset */
