@@ -17,6 +17,7 @@ import numpy as np
 
 from . import prediction
 from .coverage import coverage_fraction
+from .moments import EXPONENTS
 from .result import (
     BRANCH_FROBENIUS,
     BRANCH_LG,
@@ -438,6 +439,40 @@ def _fit_auto(data: _Data) -> FitResult:
     good = [r for r in candidates if r.ok]
     if not good:
         return replace(candidates[-1], model_residuals=residuals)
-    chosen = min(good, key=bic)  # ties keep the simpler model (listed first)
+    chosen = _denoised(data, min(good, key=bic))  # ties keep the simpler model (listed first)
     h = _calibrated(data.m, _Calibration(chosen.a_inv, chosen.b, chosen.field))
     return replace(chosen, coverage=coverage_fraction(h), model_residuals=residuals)
+
+
+DENOISE_TRIES = 3  # s2, s2/2, s2/4: the C core's denoise_auto
+
+
+def _moments_w(w: np.ndarray) -> np.ndarray:
+    """The 35 mean moments of the w coordinates (ironfit.moments.EXPONENTS order)."""
+    x, y, z = w.T
+    return np.array([np.mean(x**a * y**b * z**c) for a, b, c in EXPONENTS])
+
+
+def _denoised(data: _Data, plain: FitResult) -> FitResult:
+    """auto's noise correction, as the C core's denoise_auto (docs/MODELS.md, "auto").
+
+    The plain fit's residual has a mean square of about the per-axis noise variance
+    s2 ||A_inv||_F^2 / 3, so the chosen model is solved again on the moments corrected
+    for that s2 (ironfit.als.correct_moments), or s2/2 or s2/4 where that solve fails;
+    the plain fit stays if all do. Residual and predicted error stay the plain fit's.
+    """
+    from . import als  # als builds on this module
+
+    frame = data.frame_3d
+    # in w units (A_inv sigma is the w frame's A_inv): no square of sigma to overflow
+    s2_w = 3.0 * plain.residual_rms**2 / float(np.sum((np.asarray(plain.a_inv) * frame.sigma) ** 2))
+    mu = _moments_w(frame.w)
+    for k in range(DENOISE_TRIES):
+        corrected = als.scatter(als.correct_moments(mu, s2_w * 0.5**k))
+        try:
+            a_inv_w, b_w, field_w, branch = _solve_scatter_3d(corrected, plain.model, True)
+        except _Failure:
+            continue
+        return replace(plain, a_inv=a_inv_w / frame.sigma, b=frame.centre + frame.sigma * b_w,
+                       field=frame.sigma * field_w, branch=branch)
+    return plain

@@ -254,6 +254,26 @@ def test_auto_takes_the_frobenius_answer_where_full_by_name_keeps_k4():
     assert np.median(errors["auto"]) < 0.75 * np.median(errors["full"]), errors
 
 
+def test_auto_removes_most_of_the_noise_bias_and_reports_the_plain_residual():
+    # docs/MODELS.md, "auto": the chosen model solved again on moments corrected for the
+    # noise variance its plain fit's residual implies; 20,000 samples at 3 % noise on a
+    # hemisphere, where the plain fit's bias dominates
+    ratios = []
+    for seed in range(3):
+        s = synth.generate(synth.SynthOptions(n=20_000, noise=0.03, axes=(1.5, 1.2, 1),
+                                              coverage="hemisphere", seed=seed))
+        corrected = reference.fit(s.mag, "auto")
+        data = reference._Data(s.mag.astype(float))
+        plain = reference._fit_model(data, corrected.model, reason="bic")
+        assert corrected.ok and plain.ok and corrected.model == "full"
+        assert corrected.residual_rms == plain.residual_rms
+        assert corrected.error_deg == plain.error_deg
+        errs = [metrics.worst_direction_error_deg(r.a_inv, r.b, s.truth.a, s.truth.b)
+                for r in (corrected, plain)]
+        ratios.append(errs[0] / errs[1])
+    assert np.median(ratios) < 0.6, ratios
+
+
 def test_auto_with_too_few_for_full_still_fits_sphere():
     r = reference.fit(sphere_points(15), "auto")
     assert r.ok and r.model in ("sphere", "axis")

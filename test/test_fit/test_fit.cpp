@@ -1059,3 +1059,29 @@ TEST(FitAuto, TakesTheFrobeniusAnswerWhichHasLessNoiseBias) {
   EXPECT_LT(median(by_auto), 0.75 * median(by_name))
       << median(by_auto) << " vs " << median(by_name);
 }
+
+TEST(FitAuto, RemovesMostOfTheNoiseBiasAndReportsThePlainResidual) {
+  // docs/MODELS.md, "auto": the chosen model solved again on moments
+  // corrected for the noise its plain fit's residual implies. With many
+  // noisy samples the k = 4 fit by name keeps its bias, the Frobenius one
+  // about half of it; the corrected one little.
+  Rng rng(921);
+  const double s[3] = {1.5, 1.2, 1}, b[3] = {-900, 400, 1600};
+  const Truth t = synth::make_truth(3000, s, synth::random_rotation(rng), b);
+  std::vector<double> by_name, by_auto;
+  for (int rep = 0; rep < 5; rep++) {
+    SCOPED_TRACE(rep);
+    const auto v = synth::samples(t, 20000, 0.03, rng);
+    ifit_result named, chosen;
+    ASSERT_EQ(fit(v, IFIT_MODEL_FULL, &named), IFIT_OK);
+    ASSERT_EQ(fit(v, IFIT_MODEL_AUTO, &chosen), IFIT_OK);
+    ASSERT_EQ(chosen.model, IFIT_MODEL_FULL);
+    // what auto chose by: the plain fit's residual, which the model's own is
+    EXPECT_EQ(chosen.residual_rms, chosen.model_residual[IFIT_MODEL_FULL - 1]);
+    EXPECT_GT(chosen.error_deg, 0.0f);
+    by_name.push_back(worst_direction_deg(named, t, rng));
+    by_auto.push_back(worst_direction_deg(chosen, t, rng));
+  }
+  EXPECT_LT(median(by_auto), 0.45 * median(by_name))
+      << median(by_auto) << " vs " << median(by_name);
+}

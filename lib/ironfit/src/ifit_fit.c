@@ -183,13 +183,11 @@ static ifit_status solve_model(ifit_centred *cd, ifit_model model, ifit_result *
   solve_frame f;
   f.w.mu = mu;
   f.w.k = scale_exponent(squares(mu, model == IFIT_MODEL_PLANAR ? 2 : 3));
-#if IFIT_ALS
   /* planar starts from raw moments: alone on its data, first after the
    * re-centring (auto solves it only on coplanar data) */
   if (model != IFIT_MODEL_PLANAR) {
     ifit_denoise(cd, cd->noise_est);
   }
-#endif
   ifit_status st = ifit_reduce(&f.w, model, &f.r);
   if (st == IFIT_OK) {
     st = solve_quadric(&f.w, &f.r, model, &f.work, &f.unexplained, out);
@@ -293,6 +291,34 @@ IFIT_NOINLINE static uint8_t definite(const ifit_wmom *w, float s2) {
   ifit_scatter(w, IFIT_MODEL_FULL, &r);
   return ifit_chol(r.f, IFIT_NV);
 }
+#endif
+
+#if !IFIT_ALS
+/* auto's noise correction without ALS's bound (docs/MODELS.md, "auto"):
+ * out is auto's plain 3-D fit. Its residual's mean square is about the
+ * per-axis noise variance s2 times ||A_inv||_F^2 / 3 (noise isotropic in
+ * counts, seen through A_inv from every direction), so the chosen model is
+ * solved again on the moments corrected for s2, or for s2/2 or s2/4 where
+ * that solve fails (S(s2) not positive definite: the estimate runs high at
+ * high noise), else plain again. The residual, predicted error and model
+ * residuals stay the plain fit's: what auto chose by. */
+IFIT_NOINLINE static void denoise_auto(ifit_centred *cd, ifit_result *out) {
+  const float res = out->residual_rms, err = out->error_deg;
+  float s2 = 3.0f * res * res / ifit_dot(out->a_inv, out->a_inv, 9);
+  cd->error_wanted = 0;
+  for (uint8_t t = 0;; t++) {
+    cd->noise_est = t < 3 ? s2 : 0.0f;
+    if (fit_model(cd, IFIT_OK, out->model, IFIT_REASON_BIC, out) == IFIT_OK || t == 3) {
+      break;
+    }
+    s2 *= 0.5f;
+  }
+  out->residual_rms = res;
+  out->error_deg = err;
+}
+#endif
+
+#if IFIT_ALS
 
 /* ALS's own noise estimate for the raw centred moments (input units^2):
  * the largest s2 for which the full model's S(s2') is positive definite on
@@ -353,8 +379,8 @@ static ifit_status fit_work(const ifit_moments *m, ifit_model model, ifit_result
         cd->error_wanted = final;
         /* on the raw moments (the bound below leaves them raw again); auto's is the 3-D one */
         const ifit_status shape_st = shape(cd, model == IFIT_MODEL_PLANAR ? 2 : 3);
-#if IFIT_ALS
         cd->noise_est = 0.0f;  /* the running estimate's, and planar's: uncorrected */
+#if IFIT_ALS
         /* auto on coplanar data solves planar, uncorrected: no bound (1.3 M cycles) */
         if (final && model != IFIT_MODEL_PLANAR &&
             !(is_auto && shape_st == IFIT_E_COPLANAR)) {
@@ -365,7 +391,13 @@ static ifit_status fit_work(const ifit_moments *m, ifit_model model, ifit_result
         }
 #endif
         if (is_auto) {
-          return fit_auto(cd, shape_st, out);
+          st = fit_auto(cd, shape_st, out);
+#if !IFIT_ALS
+          if (final && st == IFIT_OK && out->model != IFIT_MODEL_PLANAR) {
+            denoise_auto(cd, out);
+          }
+#endif
+          return out->status;
         }
         return fit_model(cd, shape_st, model, IFIT_REASON_REQUESTED, out);
       }

@@ -65,11 +65,11 @@ ifit_status ifit_fit_estimate(const ifit_moments *m, ifit_model model, ifit_resu
 /* The model's columns and S / n of them, packed lower, into r. */
 void ifit_scatter(const ifit_wmom *w, ifit_model model, ifit_reduced *r);
 
-#if IFIT_ALS
 /* Moves cd's moments to the correction s2 (input units^2) from the one
  * they carry, cd->noise_var, which becomes s2. */
 void ifit_denoise(ifit_centred *cd, float s2);
 
+#if IFIT_ALS
 /* ALS's own noise estimate (input units^2, ifit_fit.c): the largest s2 for
  * which the full model's S(s2') is positive definite on all of [0, s2], 0
  * if even the raw S is not or s2 is implausibly large (over 0.05^2 of the

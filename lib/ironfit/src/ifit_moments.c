@@ -240,9 +240,7 @@ void ifit_mom_centre(const ifit_moments *m, ifit_centred *out) {
   IFIT_SAVES("r8", "r9");  /* closes the gap in r2..r17 (see ifit_pgm.h) */
   ifit_i96 s[IFIT_MOM_COUNT];
   out->n = m->n;
-#if IFIT_ALS
   out->noise_var = 0.0f;  /* the moments as they are */
-#endif
   for (uint8_t i = 0; i < 3; i++) {
     out->c[i] = ifit_mom_rounded_mean(m->s1[i], m->n);
   }

@@ -43,11 +43,10 @@ void ifit_mom_centred_sums(const ifit_moments *m, const int16_t c[3],
 /* The sums shifted exactly to the integer centre c and then rounded once
  * each to float and divided by n: mean moments of (m - c) in input units. */
 typedef struct {
-#if IFIT_ALS  /* first: within the AVR's 63-byte reach of a pointer */
+  /* first: within the AVR's 63-byte reach of a pointer */
   float    noise_var;           /* per-axis noise variance mu is corrected for now, input
                                    units^2 (ifit_denoise) */
   float    noise_est;           /* the one the 3-D models' solves remove */
-#endif
   uint8_t  error_wanted;        /* the solve predicts its error (error_deg) */
   uint16_t n;                   /* samples */
   int16_t  c[3];                /* centre, round(S_i / n), ties away from zero, counts */

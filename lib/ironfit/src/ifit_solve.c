@@ -75,7 +75,6 @@ static const int8_t C_TABLE[6][C_DIAG + IFIT_NMAX] IFIT_FLASH = {
  * rotations). */
 #define IFIT_K_LOCATE 9.5367432e-7f
 
-#if IFIT_ALS
 /* The noise correction (docs/MODELS.md's table): the moments corrected
  * for s2 are mu_t plus, for each of t's terms, coef s2^p mu_low, with p = 2
  * for the positive coefficients (whose low moment is mu_0 = 1) and 1 for
@@ -109,7 +108,6 @@ IFIT_NEAR_FP IFIT_NOINLINE void ifit_denoise(ifit_centred *cd, float s2) {
     mu[ifit_flash_u8(&(*t)[0])] += term;
   }
 }
-#endif
 
 /* s + entry (ci, cj) of S / n = mean(D D^T) in w coordinates: the moments
  * of the products of the columns' terms (R2 has three: ci's expanded
