@@ -176,8 +176,9 @@ typedef struct {
   ifit_branch_work work;
 } solve_frame;
 
-/* The calibration of one model into out (with IFIT_ALS the 3-D models'
- * moments corrected for the noise). */
+/* The calibration of one model into out, the 3-D models' moments first
+ * corrected for cd->noise_est (with IFIT_ALS ALS's estimate; without, 0
+ * but in auto's corrected solve, denoise_auto). */
 static ifit_status solve_model(ifit_centred *cd, ifit_model model, ifit_result *out) {
   const float *mu = cd->mu;
   solve_frame f;

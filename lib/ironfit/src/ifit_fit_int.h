@@ -25,15 +25,15 @@ extern "C" {
  * Q packed by rows of its lower triangle, then u, then d. */
 #define IFIT_NV 10
 
-/* Mean moments in w coordinates: mu[i] 2^(-k degree(i)); with IFIT_ALS
- * corrected in place for their owner's noise_var (docs/MODELS.md,
- * "Noise-bias correction"). */
+/* Mean moments in w coordinates: mu[i] 2^(-k degree(i)), corrected in
+ * place for their owner's noise_var (docs/MODELS.md, "Noise-bias
+ * correction"; without IFIT_ALS only auto's final solve has one). */
 typedef struct {
   const float *mu;  /* mean moments about the integer centre, input units */
   int8_t k;         /* w = (m - c) / 2^k */
 } ifit_wmom;
 
-/* The moments' owner (its n, with IFIT_ALS the noise_var they carry): mu
+/* The moments' owner (its n, the noise_var they carry): mu
  * is always a writable ifit_centred's (ifit_fit_work's scratch), so no
  * pointer to it is kept (2 B less on a solve's frame). */
 #define IFIT_WMOM_CD(w) \
