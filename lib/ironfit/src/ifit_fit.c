@@ -303,7 +303,9 @@ IFIT_NOINLINE static uint8_t definite(const ifit_wmom *w, float s2) {
  * that solve fails (S(s2) not positive definite: the estimate runs high at
  * high noise), else plain again. The residual, predicted error and model
  * residuals stay the plain fit's: what auto chose by. */
-IFIT_NOINLINE static void denoise_auto(ifit_centred *cd, ifit_result *out) {
+/* Inlined into fit_work: its own frame would sit on the deepest stack of a
+ * calibration, 6 B over the Uno's budget. */
+static void denoise_auto(ifit_centred *cd, ifit_result *out) {
   const float res = out->residual_rms, err = out->error_deg;
   float s2 = 3.0f * res * res / ifit_dot(out->a_inv, out->a_inv, 9);
   cd->error_wanted = 0;
