@@ -59,7 +59,7 @@ void ifit_dev_cal_fields(const ifit_device *dev, const char *prefix, const ifit_
     ifit_dev_print(dev, IFIT_P(" model=identity"), r);
     return;
   }
-  ifit_dev_print(dev, IFIT_P(" model=" F_NAME R_MODEL N_MODEL " status=ok n=" F_U16 R_N F_SUB
+  ifit_dev_print(dev, IFIT_P(F_SUB SUB_MODEL " status=ok n=" F_U16 R_N F_SUB
                              SUB_NUMBERS " fs=" F_U8 R_FS " source=" F_NAME R_SRC N_SOURCE),
                  r);
   saved_fields(dev, saved, r);
@@ -127,7 +127,7 @@ typedef char ifit_dev_check_report[offsetof(report, err_deg) == 0x44 && offsetof
  * after the status, and how a good result ends its line (" source=host",
  * " saved=yes seq=S", " saved=no"). */
 const char ifit_dev_sub_report[] IFIT_FLASH =
-    " model=" F_NAME R_MODEL N_MODEL " n=" F_U16 R_N F_IFZ X_STATUS F_SUB SUB_NUMBERS " perr=" F_FIX2 X_ERR F_FI " fs=" F_U8 R_FS
+    F_SUB SUB_MODEL " n=" F_U16 R_N F_IFZ X_STATUS F_SUB SUB_NUMBERS " perr=" F_FIX2 X_ERR F_FI " fs=" F_U8 R_FS
     F_IF X_HINT " hint=" F_NAME X_HINT N_HINT F_FI;
 const char ifit_dev_sub_tail[] IFIT_FLASH =
     F_IF X_HOST " source=host" F_FI F_IFZ X_HOST F_IF X_SAVED F_SUB SUB_SAVED F_FI
@@ -142,7 +142,7 @@ static const char RESULT_LINES[] IFIT_FLASH =
     F_FI F_IF X_STATUS "\nerr " F_NAME X_STATUS N_STATUS F_MSG(X_STATUS N_STATUSMSG) "\n" F_FI
     F_IF X_WHY "err invalid_cal " F_NAME X_WHY N_RECST F_MSG(X_WHY N_RECMSG) "\n" F_FI
     F_IF X_EEPROM "err " F_NAME X_EEPROM N_ERR F_MSG(X_EEPROM N_ERRMSG) "\n" F_FI
-    F_IF X_GOOD "ok model=" F_NAME R_MODEL N_MODEL TAIL "\n" F_FI;
+    F_IF X_GOOD "ok" F_SUB SUB_MODEL TAIL "\n" F_FI;
 
 static const char EVENT_LINE[] IFIT_FLASH =
     "! cal " F_IF X_GOOD "done status=ok" F_FI

@@ -83,6 +83,8 @@ void ifit_dev_set_identity(ifit_device *dev);
 #define SUB_UNSAVED "\x05"  /* " saved=no" */
 /* ... and on an ifit_eng_progress */
 #define SUB_PROGRESS "\x06"  /* " n=N cov=C res=R" (`p` lines, cal status) */
+/* ... and on an ifit_record (or what starts with one) */
+#define SUB_MODEL   "\x07"  /* " model=M" */
 extern const char ifit_dev_sub_report[];
 extern const char ifit_dev_sub_tail[];
 extern const char ifit_dev_sub_saved[];
