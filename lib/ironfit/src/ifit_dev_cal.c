@@ -366,7 +366,7 @@ IFIT_DEV_CMD(ifit_dev_cmd_cal_set) {
   rec.full_scale_gauss = (uint8_t)a[1].i;
   const uint8_t st = ifit_rec_validate(&rec);
   if (st != IFIT_REC_OK) {
-    ifit_dev_print(dev, IFIT_P("err invalid_cal " F_NAME AT0 N_RECST F_MSG(AT0 N_RECMSG) "\n"),
+    ifit_dev_print(dev, IFIT_P("err " F_SUB SUB_INVALID "\n"),
                    &st);
     return IFIT_DEV_REPLIED;
   }

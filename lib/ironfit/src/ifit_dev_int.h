@@ -85,6 +85,8 @@ void ifit_dev_set_identity(ifit_device *dev);
 #define SUB_PROGRESS "\x06"  /* " n=N cov=C res=R" (`p` lines, cal status) */
 /* ... and on an ifit_record (or what starts with one) */
 #define SUB_MODEL   "\x07"  /* " model=M" */
+/* ... and on an ifit_rec_status byte (cal set, a MotionCal packet) */
+#define SUB_INVALID "\x08"  /* "invalid_cal REASON" */
 extern const char ifit_dev_sub_report[];
 extern const char ifit_dev_sub_tail[];
 extern const char ifit_dev_sub_saved[];

@@ -109,7 +109,7 @@ static void accept(ifit_device *dev) {
   const uint8_t st = ifit_rec_validate(&rec);
   if (st != IFIT_REC_OK) {
     /* CR LF as MotionCal's lines: a reader that splits at CR sees it apart */
-    ifit_dev_print(dev, IFIT_P("! motioncal invalid_cal " F_NAME AT0 N_RECST F_MSG(AT0 N_RECMSG) CRLF),
+    ifit_dev_print(dev, IFIT_P("! motioncal " F_SUB SUB_INVALID CRLF),
                    &st);
     return;  /* the calibration in use stays */
   }
