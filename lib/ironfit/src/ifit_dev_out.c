@@ -160,11 +160,11 @@ static void field(const ifit_device *dev, uint8_t code, const uint8_t *b, uint8_
   } else if (code <= F_U32[0] || code == F_ODR[0]) {  /* integers, little-endian in memory */
     uint32_t u = 0;
     memcpy(&u, p, code == F_U32[0] ? 4u : (code == F_U8[0] || code == F_ODR[0] ? 1u : 2u));
-    if (code == F_I16[0]) {
-      (void)ifit_text_i32(t, (int16_t)(uint16_t)u);
-    } else {
-      (void)ifit_text_u32(t, u);
+    if (code == F_I16[0] && (p[1] & 0x80u)) {  /* negative: the sign, then the magnitude */
+      ifit_dev_ch(dev, '-');
+      u = (uint16_t)(0u - (uint16_t)u);
     }
+    (void)ifit_text_u32(t, u);
   } else {  /* floats */
     float f;
     uint8_t decimals = 3;
