@@ -55,7 +55,7 @@ void ifit_dev_set_identity(ifit_device *dev);
 #define F_UT    "\x08"  /* field_uT of an ifit_record: the float (counts) times the
                            sensitivity of the record's full_scale_gauss, 3 decimals */
 #define F_SENS  "\x09"  /* uint8_t full scale -> its mgauss per count, 3 decimals */
-#define F_ODR   "\x0B"  /* uint8_t data rate: 3, 6, 12 as 3.125, 6.25, 12.5 */
+#define F_ODR   "\x0B"  /* uint8_t data rate (a listed one): 3, 6, 12 as 3.125, 6.25, 12.5 */
 #define F_STR   "\x0C"  /* NUL-terminated RAM text at base + offset */
 #define F_BOARD "\x18"  /* io->board (the offset byte is ignored) */
 #define F_REP3  "\x0E"  /* the next field three times at consecutive offsets, each

@@ -153,7 +153,7 @@ static void field(const ifit_device *dev, uint8_t code, const uint8_t *b, uint8_
       const uint8_t n = (uint8_t)((i ? *p : *p >> 4) & 0x0Fu);
       t[2 + i] = (char)(n + (n < 10u ? '0' : 'a' - 10));
     }
-  } else if (code == F_ODR[0] && (*p == 3u || *p == 6u || *p == 12u)) {
+  } else if (code == F_ODR[0] && *p <= 12u) {  /* 3, 6, 12 (of the rates only they are below 25) */
     put(dev, ifit_shell_nth(NAMES, NAMES_COUNT, (uint8_t)(NAMES_ODR + (*p > 3u) + (*p > 6u))),
         1);
     return;
