@@ -132,8 +132,8 @@ IFIT_DEV_CMD(ifit_dev_cmd_info) {
   (void)a, (void)argc, (void)id;
   /* one line set from `set` on (the sensor is in it: D_SENSOR ...) */
   ifit_dev_print(dev, IFIT_P("* fw " IFIT_VERSION_STRING "\n* proto 1\n* board " F_BOARD AT0
-                             "\n* fit als=" IFIT_ALS_WORD "\n* sensor " F_NAME D_SENSOR N_SENSOR " addr=" F_HEX D_ADDR
-                             " id=" F_HEX D_ID "\n"
+                             "\n* fit als=" IFIT_ALS_WORD "\n* sensor " F_NAME D_SENSOR N_SENSOR " addr=0x" F_HEX D_ADDR
+                             " id=0x" F_HEX D_ID "\n"
                              "* mag fs=" F_U8 SET_MAG_FS " odr=" F_ODR SET_MAG_ODR
                              " sens=" F_SENS SET_MAG_FS "\n* accel fs=" F_U8 SET_ACCEL_FS
                              " odr=" F_ODR SET_MAG_ODR "\n"),

@@ -49,7 +49,7 @@ void ifit_dev_set_identity(ifit_device *dev);
 #define F_U16   "\x02"  /* uint16_t */
 #define F_I16   "\x03"  /* int16_t */
 #define F_U32   "\x04"  /* uint32_t */
-#define F_HEX   "\x05"  /* uint8_t as 0xNN */
+#define F_HEX   "\x05"  /* uint8_t as two hex digits (the format has the 0x before it) */
 #define F_SCI   "\x06"  /* float, 9 significant digits (ifit_text_sci) */
 #define F_RES   "\x07"  /* float as F_SCI; "-" when its sign bit is set (no residual yet) */
 #define F_UT    "\x08"  /* field_uT of an ifit_record: the float (counts) times the

@@ -147,11 +147,11 @@ static void field(const ifit_device *dev, uint8_t code, const uint8_t *b, uint8_
     put(dev, (const char *)p, 0);
     return;
   }
-  if (code == F_HEX[0]) {  /* 0x and two lower-case digits, into t */
-    t[0] = '0', t[1] = 'x', t[4] = '\0';
+  if (code == F_HEX[0]) {  /* two lower-case digits, into t (the formats have the 0x) */
+    t[2] = '\0';
     for (uint8_t i = 0; i < 2; i++) {
       const uint8_t n = (uint8_t)((i ? *p : *p >> 4) & 0x0Fu);
-      t[2 + i] = (char)(n + (n < 10u ? '0' : 'a' - 10));
+      t[i] = (char)(n + (n < 10u ? '0' : 'a' - 10));
     }
   } else if (code == F_ODR[0] && *p <= 12u) {  /* 3, 6, 12 (of the rates only they are below 25) */
     put(dev, ifit_shell_nth(NAMES, NAMES_COUNT, (uint8_t)(NAMES_ODR + (*p > 3u) + (*p > 6u))),

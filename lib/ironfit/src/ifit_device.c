@@ -29,8 +29,8 @@ void ifit_device_init(ifit_device *dev, const ifit_dev_io *io) {
   /* addr and id where the sensor (or an impostor) answered */
   ifit_dev_print(dev, IFIT_P("! boot fw=ironfit/" IFIT_VERSION_STRING " proto=1 board=" F_BOARD AT0
                              " sensor=" F_NAME D_SENSOR N_SENSOR " cal=" F_IF D_CAL_MODEL "stored"
-                             F_FI F_IFZ D_CAL_MODEL "none" F_FI F_IF D_ADDR " addr=" F_HEX D_ADDR
-                             " id=" F_HEX D_ID F_FI "\n"),
+                             F_FI F_IFZ D_CAL_MODEL "none" F_FI F_IF D_ADDR " addr=0x" F_HEX D_ADDR
+                             " id=0x" F_HEX D_ID F_FI "\n"),
                  &dev->set);
 }
 
