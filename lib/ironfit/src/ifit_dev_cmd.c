@@ -216,20 +216,20 @@ IFIT_DEV_CMD(ifit_dev_cmd_config) {
    * changes nothing); if it is already failing, they are kept for its next
    * configure. */
   if (key <= KEY_ACCEL_FS && dev->sensor.status == 0u) {
-    ifit_dev_sensor out = dev->sensor;
     const ifit_dev_io *io = dev->io;
     for (uint8_t again = 0;; again = 1) {  /* one call of apply for both tries */
-      io->apply(io->ctx, &dev->set, &out);
+      io->apply(io->ctx, &dev->set, &dev->sensor);  /* fills it whole */
       if (again) {
-        ifit_device_set_sensor(dev, &out);  /* reports it if even the old ones failed */
+        if (dev->sensor.status != 0u) {  /* even the old ones failed: it was healthy */
+          ifit_dev_print(dev, ifit_dev_sensor_event, &dev->sensor);
+        }
         return IFIT_ERR_SENSOR;
       }
-      if (out.status == 0u) {
+      if (dev->sensor.status == 0u) {
         break;
       }
       set[key] = old;
     }
-    dev->sensor = out;
   }
   /* key and value as little-endian int32s at 0 and 4 */
   return ok_line(dev, IFIT_P("ok " F_NAME AT0 N_KEY "=" F_U8 "\x04" "\n"), a);

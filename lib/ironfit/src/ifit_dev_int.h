@@ -172,6 +172,8 @@ void ifit_dev_ch(const ifit_device *dev, char c);
  * now? When not, the line is skipped whole: never cut, never blocking. */
 #define IFIT_DEV_DROP_LINE 64u
 uint8_t ifit_dev_room(const ifit_device *dev);
+/* On an ifit_dev_sensor: `! sensor ok` or `! sensor err=CODE`, a change of its status. */
+extern const char ifit_dev_sensor_event[];
 /* `err NAME MESSAGE` for a shell error code. */
 void ifit_dev_err(const ifit_device *dev, uint8_t err);
 /* RAM word equals flash string? */

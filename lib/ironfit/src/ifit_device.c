@@ -176,13 +176,14 @@ void ifit_device_tick(ifit_device *dev, uint32_t t_ms) {
   }
 }
 
+const char ifit_dev_sensor_event[] IFIT_FLASH =
+    "! sensor " F_IFZ SEN_STATUS "ok" F_FI F_IF SEN_STATUS "err=" F_NAME SEN_STATUS N_SENSOR F_FI "\n";
+
 void ifit_device_set_sensor(ifit_device *dev, const ifit_dev_sensor *s) {
   const uint8_t was = dev->sensor.status;
   dev->sensor = *s;
   if (s->status != was) {
-    ifit_dev_print(dev, IFIT_P("! sensor " F_IFZ SEN_STATUS "ok" F_FI F_IF SEN_STATUS
-                               "err=" F_NAME SEN_STATUS N_SENSOR F_FI "\n"),
-                   s);
+    ifit_dev_print(dev, ifit_dev_sensor_event, s);
   }
 }
 

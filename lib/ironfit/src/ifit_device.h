@@ -95,7 +95,8 @@ typedef struct {
   /* Bytes the port takes now without blocking; NULL: always enough. */
   uint16_t (*tx_free)(void *ctx);
   /* Configure the sensor for *s (accelerometer at the magnetometer's rate)
-   * and say how it went. Called at init and by `config` for the sensor keys. */
+   * and say how it went (every field of *out). Called at init and by
+   * `config` for the sensor keys. */
   void (*apply)(void *ctx, const ifit_dev_settings *s, ifit_dev_sensor *out);
   /* Wire name of a sensor status code ("ok", "no_device", ...); on AVR a
    * flash string (lsm303d_status_name fits). */
