@@ -65,8 +65,11 @@ static uint8_t parse_one(uint8_t kind, const char *w, ifit_arg *out) {
     const uint8_t *l = NAME_KINDS[kind - 1u];
     const uint8_t count = ifit_flash_u8(&l[1]);
     const uint8_t i = ifit_dev_lookup(w, ifit_flash_u8(&l[0]), count);
-    out->i = (uint8_t)(i + ifit_flash_u8(&l[2]));
-    return i < count;
+    if (i >= count) {
+      return 0;  /* *out untouched, as the number parsers leave it */
+    }
+    out->low = (uint8_t)(i + ifit_flash_u8(&l[2]));  /* the rest is 0 (ifit_dev_args) */
+    return 1;
   }
   const uint8_t *r = RANGES[kind - (uint8_t)A_U16[0]];
   return ifit_text_parse_int(w, (int16_t)flash_u16(r), flash_u16(r + 2), &out->i) &&
@@ -80,13 +83,12 @@ uint8_t ifit_dev_args(const char *spec, const char *arg, uint8_t argc, ifit_arg 
     if (optional) {
       s = ifit_flash_u8(spec++);
     }
+    out->i = 0;  /* what an absent one is; a refused word leaves it */
     if (used < argc && parse_one(s, arg, out)) {
       if (++used < argc) {
         arg = ifit_shell_next(arg);
       }
-    } else if (optional) {
-      out->i = 0;  /* absent */
-    } else {
+    } else if (!optional) {
       return 0;  /* a required one is missing or wrong */
     }
   }

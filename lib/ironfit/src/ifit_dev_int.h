@@ -187,6 +187,7 @@ uint8_t ifit_dev_lookup(const char *word, uint8_t first, uint8_t count);
 typedef union {
   int32_t i;
   float   f;
+  uint8_t low;  /* i's low byte (little-endian): where a name's index is stored */
 } ifit_arg;
 #define IFIT_DEV_MAX_ARGS 12  /* cal set */
 
