@@ -20,8 +20,7 @@ void ifit_device_init(ifit_device *dev, const ifit_dev_io *io) {
   dev->set.mag_fs = 2;
   dev->set.mag_odr = 50;
   dev->set.accel_fs = 2;
-  dev->set.progress = 1;
-  dev->coll_fs = 2;
+  dev->set.progress = 1;  /* (coll_fs is read only after cal start sets it) */
   dev->flags = IFIT_DEV_F_STREAM_SYNC | IFIT_DEV_F_PROGRESS_SYNC;
   io->apply(io->ctx, &dev->set, &dev->sensor);
   ifit_dev_cal_boot(dev);
