@@ -40,7 +40,7 @@ void ifit_dev_set_identity(ifit_device *dev) {
 }
 
 /* " saved=yes seq=S" or " saved=no" (also the report's, F_SUB). */
-const char ifit_dev_sub_saved[] IFIT_FLASH = " saved=yes seq=" F_U16 R_SEQ;
+const char ifit_dev_sub_saved[] IFIT_FLASH = " saved=yes" F_SUB SUB_SEQ;
 const char ifit_dev_sub_unsaved[] IFIT_FLASH = " saved=no";
 static void saved_fields(const ifit_device *dev, uint8_t saved, const ifit_record *r) {
   ifit_dev_print(dev, saved ? ifit_dev_sub_saved : ifit_dev_sub_unsaved, r);
@@ -336,13 +336,13 @@ IFIT_DEV_CMD(ifit_dev_cmd_cal_store) {
       if (ifit_dev_save_verified(dev, &dev->cal) != 0u) {
         return IFIT_ERR_EEPROM;
       }
-      ok = IFIT_P("ok saved seq=" F_U16 R_SEQ "\n");
+      ok = IFIT_P("ok saved" F_SUB SUB_SEQ "\n");
     } else {
       if (ifit_rec_load(store, &rec) != IFIT_REC_OK) {
         return IFIT_ERR_NONE_STORED;
       }
       ifit_dev_use_cal(dev, &rec, 1);  /* the stored numbers and sequence number */
-      ok = IFIT_P("ok loaded seq=" F_U16 R_SEQ "\n");
+      ok = IFIT_P("ok loaded" F_SUB SUB_SEQ "\n");
     }
     ifit_dev_set_saved(dev, 1);
   }

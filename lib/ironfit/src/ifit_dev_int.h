@@ -87,6 +87,8 @@ void ifit_dev_set_identity(ifit_device *dev);
 #define SUB_MODEL   "\x07"  /* " model=M" */
 /* ... and on an ifit_rec_status byte (cal set, a MotionCal packet) */
 #define SUB_INVALID "\x08"  /* "invalid_cal REASON" */
+/* ... and on an ifit_record */
+#define SUB_SEQ     "\x09"  /* " seq=S" */
 extern const char ifit_dev_sub_report[];
 extern const char ifit_dev_sub_tail[];
 extern const char ifit_dev_sub_saved[];

@@ -198,11 +198,12 @@ static const char SUB_PROGRESS_FMT[] IFIT_FLASH =
     " n=" F_U16 P_N " cov=" F_FIX4 P_COV " res=" F_RES P_RES;
 static const char SUB_MODEL_FMT[] IFIT_FLASH = " model=" F_NAME R_MODEL N_MODEL;
 static const char SUB_INVALID_FMT[] IFIT_FLASH = "invalid_cal " F_NAME AT0 N_RECST F_MSG(AT0 N_RECMSG);
+static const char SUB_SEQ_FMT[] IFIT_FLASH = " seq=" F_U16 R_SEQ;
 static const char *const SUBS[] IFIT_FLASH = {SUB_NUMBERS_FMT,     SUB_MATRIX_FMT,
                                                ifit_dev_sub_report, ifit_dev_sub_tail,
                                                ifit_dev_sub_saved,  ifit_dev_sub_unsaved,
                                                SUB_PROGRESS_FMT,    SUB_MODEL_FMT,
-                                               SUB_INVALID_FMT};
+                                               SUB_INVALID_FMT,     SUB_SEQ_FMT};
 
 void ifit_dev_print(const ifit_device *dev, const char *fmt, const void *base) {
   const uint8_t *b = (const uint8_t *)base;
