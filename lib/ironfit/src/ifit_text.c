@@ -159,7 +159,8 @@ static IFIT_NOINLINE uint8_t put_float(char *buf, float v, uint8_t decimals) {
   n = (uint8_t)(n - (d[n - 1u] == '.'));
   d[n++] = 'e';
   d[n++] = k < 0 ? '-' : '+';
-  return (uint8_t)(d - buf + n + put_dec(d + n, (uint32_t)(k < 0 ? -k : k), 0, 2, 0));
+  const uint8_t mag = (uint8_t)(k < 0 ? -k : k);  /* at most 46: as a byte, no int32 of it */
+  return (uint8_t)(d - buf + n + put_dec(d + n, mag, 0, 2, 0));
 }
 
 uint8_t ifit_text_sci(char *buf, float v) { return put_float(buf, v, SCI); }
