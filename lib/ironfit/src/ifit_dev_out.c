@@ -102,7 +102,14 @@ uint8_t ifit_dev_lookup(const char *word, uint8_t first, uint8_t count) {
 
 /* ---- output --------------------------------------------------------------- */
 
-void ifit_dev_ch(const ifit_device *dev, char c) { dev->io->write(dev->io->ctx, &c, 1); }
+/* The byte goes out from the device's own cell, not from a stack frame of
+ * this function (the printing functions take the device as const: the
+ * cell is the one thing they change). */
+void ifit_dev_ch(const ifit_device *dev, char c) {
+  char *out = &((ifit_device *)(uintptr_t)dev)->out;
+  *out = c;
+  dev->io->write(dev->io->ctx, out, 1);
+}
 
 /* A NUL-terminated string from flash (in_flash 1) or RAM: one loop for both. */
 static void put(const ifit_device *dev, const char *s, uint8_t in_flash) {

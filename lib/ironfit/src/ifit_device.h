@@ -141,6 +141,7 @@ typedef struct {
   uint8_t           mc_len;       /* bytes of a candidate MotionCal packet in mc_buf */
   uint8_t           mc_buf[68];   /* a candidate MotionCal packet (IFIT_DEV_MC_PACKET) */
 #endif
+  char              out;          /* the byte being written (io->write takes its address) */
 } ifit_device;
 
 /* Applies the default settings (io->apply), loads the stored calibration
