@@ -132,8 +132,7 @@ IFIT_AFTER_FP IFIT_NOINLINE float ifit_dev_ut_per_count(uint8_t fs) {
 static void field(const ifit_device *dev, uint8_t code, const uint8_t *b, uint8_t off,
                   uint8_t list) {
   const uint8_t *p = b + off;
-  char t[IFIT_TEXT_F32_SIZE];  /* >= IFIT_TEXT_INT_SIZE */
-  t[0] = '\0';
+  char t[IFIT_TEXT_F32_SIZE];  /* >= IFIT_TEXT_INT_SIZE; every number path fills it */
   if (code == F_NAME[0]) {
     const char *s = list >= 0x80u ? ifit_shell_nth(NAMES, NAMES_COUNT, (uint8_t)(list - 0x80u + *p))
                     : list == NAME_SENSOR ? dev->io->sensor_name(*p)
