@@ -148,8 +148,16 @@ static IFIT_NOINLINE uint8_t put_float(char *buf, float v, uint8_t decimals) {
    * (the offset keeps the sum positive, so the shift is a floor) */
   int8_t k = (int8_t)((int16_t)((uint16_t)((x.e + 31) * 77 + 256u * 150u) >> 8) - 150);
   uint32_t q = xf_scale(&x, (int8_t)(IFIT_TEXT_SCI_DIGITS - 1 - k));
-  for (int8_t off; (off = q < 100000000ul ? -1 : q >= 1000000000ul ? 1 : 0) != 0;) {
-    k = (int8_t)(k + off);  /* one step more on the scaled value */
+  for (;;) {  /* one step more on the scaled value while q has not 9 digits */
+    int8_t off;
+    if (q < 100000000ul) {
+      off = -1;
+    } else if (q >= 1000000000ul) {
+      off = 1;
+    } else {
+      break;
+    }
+    k = (int8_t)(k + off);
     q = xf_scale(&x, (int8_t)-off);
   }
   uint8_t n = put_dec(d, q, 0, 1, IFIT_TEXT_SCI_DIGITS - 1);  /* d.dddddddd */
