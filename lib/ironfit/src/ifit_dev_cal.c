@@ -40,7 +40,7 @@ void ifit_dev_set_identity(ifit_device *dev) {
 }
 
 /* " saved=yes seq=S" or " saved=no" (also the report's, F_SUB). */
-const char ifit_dev_sub_saved[] IFIT_FLASH = " saved=yes seq=" F_U16 R_SEQ;
+const char ifit_dev_sub_saved[] IFIT_FLASH = " saved=yes" F_SUB SUB_SEQ;
 const char ifit_dev_sub_unsaved[] IFIT_FLASH = " saved=no";
 static void saved_fields(const ifit_device *dev, uint8_t saved, const ifit_record *r) {
   ifit_dev_print(dev, saved ? ifit_dev_sub_saved : ifit_dev_sub_unsaved, r);
@@ -59,7 +59,7 @@ void ifit_dev_cal_fields(const ifit_device *dev, const char *prefix, const ifit_
     ifit_dev_print(dev, IFIT_P(" model=identity"), r);
     return;
   }
-  ifit_dev_print(dev, IFIT_P(" model=" F_NAME R_MODEL N_MODEL " status=ok n=" F_U16 R_N F_SUB
+  ifit_dev_print(dev, IFIT_P(F_SUB SUB_MODEL " status=ok n=" F_U16 R_N F_SUB
                              SUB_NUMBERS " fs=" F_U8 R_FS " source=" F_NAME R_SRC N_SOURCE),
                  r);
   saved_fields(dev, saved, r);
@@ -127,7 +127,7 @@ typedef char ifit_dev_check_report[offsetof(report, err_deg) == 0x44 && offsetof
  * after the status, and how a good result ends its line (" source=host",
  * " saved=yes seq=S", " saved=no"). */
 const char ifit_dev_sub_report[] IFIT_FLASH =
-    " model=" F_NAME R_MODEL N_MODEL " n=" F_U16 R_N F_IFZ X_STATUS F_SUB SUB_NUMBERS " perr=" F_FIX2 X_ERR F_FI " fs=" F_U8 R_FS
+    F_SUB SUB_MODEL " n=" F_U16 R_N F_IFZ X_STATUS F_SUB SUB_NUMBERS " perr=" F_FIX2 X_ERR F_FI " fs=" F_U8 R_FS
     F_IF X_HINT " hint=" F_NAME X_HINT N_HINT F_FI;
 const char ifit_dev_sub_tail[] IFIT_FLASH =
     F_IF X_HOST " source=host" F_FI F_IFZ X_HOST F_IF X_SAVED F_SUB SUB_SAVED F_FI
@@ -142,7 +142,7 @@ static const char RESULT_LINES[] IFIT_FLASH =
     F_FI F_IF X_STATUS "\nerr " F_NAME X_STATUS N_STATUS F_MSG(X_STATUS N_STATUSMSG) "\n" F_FI
     F_IF X_WHY "err invalid_cal " F_NAME X_WHY N_RECST F_MSG(X_WHY N_RECMSG) "\n" F_FI
     F_IF X_EEPROM "err " F_NAME X_EEPROM N_ERR F_MSG(X_EEPROM N_ERRMSG) "\n" F_FI
-    F_IF X_GOOD "ok model=" F_NAME R_MODEL N_MODEL TAIL "\n" F_FI;
+    F_IF X_GOOD "ok" F_SUB SUB_MODEL TAIL "\n" F_FI;
 
 static const char EVENT_LINE[] IFIT_FLASH =
     "! cal " F_IF X_GOOD "done status=ok" F_FI
@@ -336,13 +336,13 @@ IFIT_DEV_CMD(ifit_dev_cmd_cal_store) {
       if (ifit_dev_save_verified(dev, &dev->cal) != 0u) {
         return IFIT_ERR_EEPROM;
       }
-      ok = IFIT_P("ok saved seq=" F_U16 R_SEQ "\n");
+      ok = IFIT_P("ok saved" F_SUB SUB_SEQ "\n");
     } else {
       if (ifit_rec_load(store, &rec) != IFIT_REC_OK) {
         return IFIT_ERR_NONE_STORED;
       }
       ifit_dev_use_cal(dev, &rec, 1);  /* the stored numbers and sequence number */
-      ok = IFIT_P("ok loaded seq=" F_U16 R_SEQ "\n");
+      ok = IFIT_P("ok loaded" F_SUB SUB_SEQ "\n");
     }
     ifit_dev_set_saved(dev, 1);
   }
@@ -366,7 +366,7 @@ IFIT_DEV_CMD(ifit_dev_cmd_cal_set) {
   rec.full_scale_gauss = (uint8_t)a[1].i;
   const uint8_t st = ifit_rec_validate(&rec);
   if (st != IFIT_REC_OK) {
-    ifit_dev_print(dev, IFIT_P("err invalid_cal " F_NAME AT0 N_RECST F_MSG(AT0 N_RECMSG) "\n"),
+    ifit_dev_print(dev, IFIT_P("err " F_SUB SUB_INVALID "\n"),
                    &st);
     return IFIT_DEV_REPLIED;
   }

@@ -65,8 +65,11 @@ static uint8_t parse_one(uint8_t kind, const char *w, ifit_arg *out) {
     const uint8_t *l = NAME_KINDS[kind - 1u];
     const uint8_t count = ifit_flash_u8(&l[1]);
     const uint8_t i = ifit_dev_lookup(w, ifit_flash_u8(&l[0]), count);
-    out->i = (uint8_t)(i + ifit_flash_u8(&l[2]));
-    return i < count;
+    if (i >= count) {
+      return 0;  /* *out untouched, as the number parsers leave it */
+    }
+    out->low = (uint8_t)(i + ifit_flash_u8(&l[2]));  /* the rest is 0 (ifit_dev_args) */
+    return 1;
   }
   const uint8_t *r = RANGES[kind - (uint8_t)A_U16[0]];
   return ifit_text_parse_int(w, (int16_t)flash_u16(r), flash_u16(r + 2), &out->i) &&
@@ -80,13 +83,12 @@ uint8_t ifit_dev_args(const char *spec, const char *arg, uint8_t argc, ifit_arg 
     if (optional) {
       s = ifit_flash_u8(spec++);
     }
+    out->i = 0;  /* what an absent one is; a refused word leaves it */
     if (used < argc && parse_one(s, arg, out)) {
       if (++used < argc) {
         arg = ifit_shell_next(arg);
       }
-    } else if (optional) {
-      out->i = 0;  /* absent */
-    } else {
+    } else if (!optional) {
       return 0;  /* a required one is missing or wrong */
     }
   }
@@ -132,8 +134,8 @@ IFIT_DEV_CMD(ifit_dev_cmd_info) {
   (void)a, (void)argc, (void)id;
   /* one line set from `set` on (the sensor is in it: D_SENSOR ...) */
   ifit_dev_print(dev, IFIT_P("* fw " IFIT_VERSION_STRING "\n* proto 1\n* board " F_BOARD AT0
-                             "\n* fit als=" IFIT_ALS_WORD "\n* sensor " F_NAME D_SENSOR N_SENSOR " addr=" F_HEX D_ADDR
-                             " id=" F_HEX D_ID "\n"
+                             "\n* fit als=" IFIT_ALS_WORD "\n* sensor " F_NAME D_SENSOR N_SENSOR " addr=0x" F_HEX D_ADDR
+                             " id=0x" F_HEX D_ID "\n"
                              "* mag fs=" F_U8 SET_MAG_FS " odr=" F_ODR SET_MAG_ODR
                              " sens=" F_SENS SET_MAG_FS "\n* accel fs=" F_U8 SET_ACCEL_FS
                              " odr=" F_ODR SET_MAG_ODR "\n"),
@@ -216,20 +218,20 @@ IFIT_DEV_CMD(ifit_dev_cmd_config) {
    * changes nothing); if it is already failing, they are kept for its next
    * configure. */
   if (key <= KEY_ACCEL_FS && dev->sensor.status == 0u) {
-    ifit_dev_sensor out = dev->sensor;
     const ifit_dev_io *io = dev->io;
     for (uint8_t again = 0;; again = 1) {  /* one call of apply for both tries */
-      io->apply(io->ctx, &dev->set, &out);
+      io->apply(io->ctx, &dev->set, &dev->sensor);  /* fills it whole */
       if (again) {
-        ifit_device_set_sensor(dev, &out);  /* reports it if even the old ones failed */
+        if (dev->sensor.status != 0u) {  /* even the old ones failed: it was healthy */
+          ifit_dev_print(dev, ifit_dev_sensor_event, &dev->sensor);
+        }
         return IFIT_ERR_SENSOR;
       }
-      if (out.status == 0u) {
+      if (dev->sensor.status == 0u) {
         break;
       }
       set[key] = old;
     }
-    dev->sensor = out;
   }
   /* key and value as little-endian int32s at 0 and 4 */
   return ok_line(dev, IFIT_P("ok " F_NAME AT0 N_KEY "=" F_U8 "\x04" "\n"), a);

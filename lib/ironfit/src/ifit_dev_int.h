@@ -49,13 +49,13 @@ void ifit_dev_set_identity(ifit_device *dev);
 #define F_U16   "\x02"  /* uint16_t */
 #define F_I16   "\x03"  /* int16_t */
 #define F_U32   "\x04"  /* uint32_t */
-#define F_HEX   "\x05"  /* uint8_t as 0xNN */
+#define F_HEX   "\x05"  /* uint8_t as two hex digits (the format has the 0x before it) */
 #define F_SCI   "\x06"  /* float, 9 significant digits (ifit_text_sci) */
 #define F_RES   "\x07"  /* float as F_SCI; "-" when its sign bit is set (no residual yet) */
 #define F_UT    "\x08"  /* field_uT of an ifit_record: the float (counts) times the
                            sensitivity of the record's full_scale_gauss, 3 decimals */
 #define F_SENS  "\x09"  /* uint8_t full scale -> its mgauss per count, 3 decimals */
-#define F_ODR   "\x0B"  /* uint8_t data rate: 3, 6, 12 as 3.125, 6.25, 12.5 */
+#define F_ODR   "\x0B"  /* uint8_t data rate (a listed one): 3, 6, 12 as 3.125, 6.25, 12.5 */
 #define F_STR   "\x0C"  /* NUL-terminated RAM text at base + offset */
 #define F_BOARD "\x18"  /* io->board (the offset byte is ignored) */
 #define F_REP3  "\x0E"  /* the next field three times at consecutive offsets, each
@@ -83,6 +83,12 @@ void ifit_dev_set_identity(ifit_device *dev);
 #define SUB_UNSAVED "\x05"  /* " saved=no" */
 /* ... and on an ifit_eng_progress */
 #define SUB_PROGRESS "\x06"  /* " n=N cov=C res=R" (`p` lines, cal status) */
+/* ... and on an ifit_record (or what starts with one) */
+#define SUB_MODEL   "\x07"  /* " model=M" */
+/* ... and on an ifit_rec_status byte (cal set, a MotionCal packet) */
+#define SUB_INVALID "\x08"  /* "invalid_cal REASON" */
+/* ... and on an ifit_record */
+#define SUB_SEQ     "\x09"  /* " seq=S" */
 extern const char ifit_dev_sub_report[];
 extern const char ifit_dev_sub_tail[];
 extern const char ifit_dev_sub_saved[];
@@ -168,6 +174,8 @@ void ifit_dev_ch(const ifit_device *dev, char c);
  * now? When not, the line is skipped whole: never cut, never blocking. */
 #define IFIT_DEV_DROP_LINE 64u
 uint8_t ifit_dev_room(const ifit_device *dev);
+/* On an ifit_dev_sensor: `! sensor ok` or `! sensor err=CODE`, a change of its status. */
+extern const char ifit_dev_sensor_event[];
 /* `err NAME MESSAGE` for a shell error code. */
 void ifit_dev_err(const ifit_device *dev, uint8_t err);
 /* RAM word equals flash string? */
@@ -181,6 +189,7 @@ uint8_t ifit_dev_lookup(const char *word, uint8_t first, uint8_t count);
 typedef union {
   int32_t i;
   float   f;
+  uint8_t low;  /* i's low byte (little-endian): where a name's index is stored */
 } ifit_arg;
 #define IFIT_DEV_MAX_ARGS 12  /* cal set */
 

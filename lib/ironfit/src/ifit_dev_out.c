@@ -102,7 +102,14 @@ uint8_t ifit_dev_lookup(const char *word, uint8_t first, uint8_t count) {
 
 /* ---- output --------------------------------------------------------------- */
 
-void ifit_dev_ch(const ifit_device *dev, char c) { dev->io->write(dev->io->ctx, &c, 1); }
+/* The byte goes out from the device's own cell, not from a stack frame of
+ * this function (the printing functions take the device as const: the
+ * cell is the one thing they change). */
+void ifit_dev_ch(const ifit_device *dev, char c) {
+  char *out = &((ifit_device *)(uintptr_t)dev)->out;
+  *out = c;
+  dev->io->write(dev->io->ctx, out, 1);
+}
 
 /* A NUL-terminated string from flash (in_flash 1) or RAM: one loop for both. */
 static void put(const ifit_device *dev, const char *s, uint8_t in_flash) {
@@ -125,8 +132,7 @@ IFIT_AFTER_FP IFIT_NOINLINE float ifit_dev_ut_per_count(uint8_t fs) {
 static void field(const ifit_device *dev, uint8_t code, const uint8_t *b, uint8_t off,
                   uint8_t list) {
   const uint8_t *p = b + off;
-  char t[IFIT_TEXT_F32_SIZE];  /* >= IFIT_TEXT_INT_SIZE */
-  t[0] = '\0';
+  char t[IFIT_TEXT_F32_SIZE];  /* >= IFIT_TEXT_INT_SIZE; every number path fills it */
   if (code == F_NAME[0]) {
     const char *s = list >= 0x80u ? ifit_shell_nth(NAMES, NAMES_COUNT, (uint8_t)(list - 0x80u + *p))
                     : list == NAME_SENSOR ? dev->io->sensor_name(*p)
@@ -147,24 +153,24 @@ static void field(const ifit_device *dev, uint8_t code, const uint8_t *b, uint8_
     put(dev, (const char *)p, 0);
     return;
   }
-  if (code == F_HEX[0]) {  /* 0x and two lower-case digits, into t */
-    t[0] = '0', t[1] = 'x', t[4] = '\0';
+  if (code == F_HEX[0]) {  /* two lower-case digits, into t (the formats have the 0x) */
+    t[2] = '\0';
     for (uint8_t i = 0; i < 2; i++) {
       const uint8_t n = (uint8_t)((i ? *p : *p >> 4) & 0x0Fu);
-      t[2 + i] = (char)(n + (n < 10u ? '0' : 'a' - 10));
+      t[i] = (char)(n + (n < 10u ? '0' : 'a' - 10));
     }
-  } else if (code == F_ODR[0] && (*p == 3u || *p == 6u || *p == 12u)) {
+  } else if (code == F_ODR[0] && *p <= 12u) {  /* 3, 6, 12 (of the rates only they are below 25) */
     put(dev, ifit_shell_nth(NAMES, NAMES_COUNT, (uint8_t)(NAMES_ODR + (*p > 3u) + (*p > 6u))),
         1);
     return;
   } else if (code <= F_U32[0] || code == F_ODR[0]) {  /* integers, little-endian in memory */
     uint32_t u = 0;
     memcpy(&u, p, code == F_U32[0] ? 4u : (code == F_U8[0] || code == F_ODR[0] ? 1u : 2u));
-    if (code == F_I16[0]) {
-      (void)ifit_text_i32(t, (int16_t)(uint16_t)u);
-    } else {
-      (void)ifit_text_u32(t, u);
+    if (code == F_I16[0] && (p[1] & 0x80u)) {  /* negative: the sign, then the magnitude */
+      ifit_dev_ch(dev, '-');
+      u = (uint16_t)(0u - (uint16_t)u);
     }
+    (void)ifit_text_u32(t, u);
   } else {  /* floats */
     float f;
     uint8_t decimals = 3;
@@ -196,10 +202,14 @@ static const char SUB_MATRIX_FMT[] IFIT_FLASH =
     "* A_inv" F_REP3 F_SCI "\x08" F_REP3 F_SCI "\x14" F_REP3 F_SCI "\x20" "\n* b" F_REP3 F_SCI R_B "\n";
 static const char SUB_PROGRESS_FMT[] IFIT_FLASH =
     " n=" F_U16 P_N " cov=" F_FIX4 P_COV " res=" F_RES P_RES;
+static const char SUB_MODEL_FMT[] IFIT_FLASH = " model=" F_NAME R_MODEL N_MODEL;
+static const char SUB_INVALID_FMT[] IFIT_FLASH = "invalid_cal " F_NAME AT0 N_RECST F_MSG(AT0 N_RECMSG);
+static const char SUB_SEQ_FMT[] IFIT_FLASH = " seq=" F_U16 R_SEQ;
 static const char *const SUBS[] IFIT_FLASH = {SUB_NUMBERS_FMT,     SUB_MATRIX_FMT,
                                                ifit_dev_sub_report, ifit_dev_sub_tail,
                                                ifit_dev_sub_saved,  ifit_dev_sub_unsaved,
-                                               SUB_PROGRESS_FMT};
+                                               SUB_PROGRESS_FMT,    SUB_MODEL_FMT,
+                                               SUB_INVALID_FMT,     SUB_SEQ_FMT};
 
 void ifit_dev_print(const ifit_device *dev, const char *fmt, const void *base) {
   const uint8_t *b = (const uint8_t *)base;

@@ -20,8 +20,7 @@ void ifit_device_init(ifit_device *dev, const ifit_dev_io *io) {
   dev->set.mag_fs = 2;
   dev->set.mag_odr = 50;
   dev->set.accel_fs = 2;
-  dev->set.progress = 1;
-  dev->coll_fs = 2;
+  dev->set.progress = 1;  /* (coll_fs is read only after cal start sets it) */
   dev->flags = IFIT_DEV_F_STREAM_SYNC | IFIT_DEV_F_PROGRESS_SYNC;
   io->apply(io->ctx, &dev->set, &dev->sensor);
   ifit_dev_cal_boot(dev);
@@ -29,8 +28,8 @@ void ifit_device_init(ifit_device *dev, const ifit_dev_io *io) {
   /* addr and id where the sensor (or an impostor) answered */
   ifit_dev_print(dev, IFIT_P("! boot fw=ironfit/" IFIT_VERSION_STRING " proto=1 board=" F_BOARD AT0
                              " sensor=" F_NAME D_SENSOR N_SENSOR " cal=" F_IF D_CAL_MODEL "stored"
-                             F_FI F_IFZ D_CAL_MODEL "none" F_FI F_IF D_ADDR " addr=" F_HEX D_ADDR
-                             " id=" F_HEX D_ID F_FI "\n"),
+                             F_FI F_IFZ D_CAL_MODEL "none" F_FI F_IF D_ADDR " addr=0x" F_HEX D_ADDR
+                             " id=0x" F_HEX D_ID F_FI "\n"),
                  &dev->set);
 }
 
@@ -176,13 +175,14 @@ void ifit_device_tick(ifit_device *dev, uint32_t t_ms) {
   }
 }
 
+const char ifit_dev_sensor_event[] IFIT_FLASH =
+    "! sensor " F_IFZ SEN_STATUS "ok" F_FI F_IF SEN_STATUS "err=" F_NAME SEN_STATUS N_SENSOR F_FI "\n";
+
 void ifit_device_set_sensor(ifit_device *dev, const ifit_dev_sensor *s) {
   const uint8_t was = dev->sensor.status;
   dev->sensor = *s;
   if (s->status != was) {
-    ifit_dev_print(dev, IFIT_P("! sensor " F_IFZ SEN_STATUS "ok" F_FI F_IF SEN_STATUS
-                               "err=" F_NAME SEN_STATUS N_SENSOR F_FI "\n"),
-                   s);
+    ifit_dev_print(dev, ifit_dev_sensor_event, s);
   }
 }
 

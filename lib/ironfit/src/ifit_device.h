@@ -95,7 +95,8 @@ typedef struct {
   /* Bytes the port takes now without blocking; NULL: always enough. */
   uint16_t (*tx_free)(void *ctx);
   /* Configure the sensor for *s (accelerometer at the magnetometer's rate)
-   * and say how it went. Called at init and by `config` for the sensor keys. */
+   * and say how it went (every field of *out). Called at init and by
+   * `config` for the sensor keys. */
   void (*apply)(void *ctx, const ifit_dev_settings *s, ifit_dev_sensor *out);
   /* Wire name of a sensor status code ("ok", "no_device", ...); on AVR a
    * flash string (lsm303d_status_name fits). */
@@ -140,6 +141,7 @@ typedef struct {
   uint8_t           mc_len;       /* bytes of a candidate MotionCal packet in mc_buf */
   uint8_t           mc_buf[68];   /* a candidate MotionCal packet (IFIT_DEV_MC_PACKET) */
 #endif
+  char              out;          /* the byte being written (io->write takes its address) */
 } ifit_device;
 
 /* Applies the default settings (io->apply), loads the stored calibration

@@ -148,8 +148,16 @@ static IFIT_NOINLINE uint8_t put_float(char *buf, float v, uint8_t decimals) {
    * (the offset keeps the sum positive, so the shift is a floor) */
   int8_t k = (int8_t)((int16_t)((uint16_t)((x.e + 31) * 77 + 256u * 150u) >> 8) - 150);
   uint32_t q = xf_scale(&x, (int8_t)(IFIT_TEXT_SCI_DIGITS - 1 - k));
-  for (int8_t off; (off = q < 100000000ul ? -1 : q >= 1000000000ul ? 1 : 0) != 0;) {
-    k = (int8_t)(k + off);  /* one step more on the scaled value */
+  for (;;) {  /* one step more on the scaled value while q has not 9 digits */
+    int8_t off;
+    if (q < 100000000ul) {
+      off = -1;
+    } else if (q >= 1000000000ul) {
+      off = 1;
+    } else {
+      break;
+    }
+    k = (int8_t)(k + off);
     q = xf_scale(&x, (int8_t)-off);
   }
   uint8_t n = put_dec(d, q, 0, 1, IFIT_TEXT_SCI_DIGITS - 1);  /* d.dddddddd */
@@ -159,7 +167,8 @@ static IFIT_NOINLINE uint8_t put_float(char *buf, float v, uint8_t decimals) {
   n = (uint8_t)(n - (d[n - 1u] == '.'));
   d[n++] = 'e';
   d[n++] = k < 0 ? '-' : '+';
-  return (uint8_t)(d - buf + n + put_dec(d + n, (uint32_t)(k < 0 ? -k : k), 0, 2, 0));
+  const uint8_t mag = (uint8_t)(k < 0 ? -k : k);  /* at most 46: as a byte, no int32 of it */
+  return (uint8_t)(d - buf + n + put_dec(d + n, mag, 0, 2, 0));
 }
 
 uint8_t ifit_text_sci(char *buf, float v) { return put_float(buf, v, SCI); }
