@@ -91,11 +91,13 @@ def test_synth_then_fit_recovers_the_truth(cli, tmp_path):
 def test_fit_als_is_the_megas_fit_with_either_engine(cli, tmp_path):
     # 3 % noise: the correction moves A_inv well beyond float32's reach
     cli("synth", "rec.csv", "-n", "1500", "--noise", "0.03", "--seed", "5")
-    plain = cli("fit", "rec.csv", "--json").json()
+    # `full` by name: the plain fit (auto has a correction of its own, docs/MODELS.md)
+    plain = cli("fit", "rec.csv", "--model", "full", "--json").json()
     runs = {e: cli("fit", "rec.csv", "--als", "--engine", e, "--json") for e in ("numpy", "c")}
     assert all(r.code == 0 for r in runs.values()), [r.err for r in runs.values()]
     host, board = (runs[e].json() for e in ("numpy", "c"))
     assert host["als"] is True and plain["als"] is False and host["model"] == board["model"]
+    assert host["model"] == plain["model"] == "full"
 
     def rel(a: dict, b: dict) -> float:
         diff = np.linalg.norm(np.subtract(a["A_inv"], b["A_inv"]))

@@ -48,16 +48,17 @@ def test_the_fake_agrees(cli, rec):
 
 def test_a_board_that_removes_the_noise_bias_is_judged_against_the_als_reference(cli, tmp_path):
     # 3 % noise: ALS moves the fit by far more than the agreement limit, so judging
-    # against the wrong reference would be a mismatch either way
+    # against the wrong reference would be a mismatch either way (`full` by name: auto
+    # has a correction of its own, docs/MODELS.md, which comes close to ALS's)
     path = tmp_path / "noisy.csv"
     data = synth.generate(synth.SynthOptions(n=1500, seed=5, noise=0.03))
     synth.write(data, path)
     mag = data.mag
-    plain, corrected = fit(mag.astype(float), "auto"), als.board_reference(mag, "auto")
+    plain, corrected = fit(mag.astype(float), "full"), als.board_reference(mag, "full")
     assert metrics.agreement(corrected, plain).a_inv > 10 * AGREEMENT
     for board_als in (True, False):
         with FakeBoard(board="mega", als=board_als, samples=mag) as fake:
-            run = cli("verify", path, "--port", fake.port, "--json")
+            run = cli("verify", path, "--port", fake.port, "--model", "full", "--json")
         assert run.code == 0, run.err
         d = run.json()
         assert d["als"] is board_als and d["status"] == "ok"
