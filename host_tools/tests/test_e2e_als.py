@@ -77,13 +77,15 @@ def test_calibrate_says_whether_the_board_removed_the_noise_bias(board, cli, tmp
 @each_firmware
 def test_verify_judges_each_firmware_against_its_own_reference(board, cli, tmp_path):
     # 3 % noise: the correction moves the fit by far more than verify's limit, so a
-    # board judged against the other reference would be a mismatch
+    # board judged against the other reference would be a mismatch (`full` by name: auto
+    # has a correction of its own, docs/MODELS.md, which comes close to ALS's)
     rec = synthetic(tmp_path, n=1500, seed=5, noise=0.03)
-    run = cli("verify", rec.path, "--port", "sim", "--json", env=cli_env(board))
+    run = cli("verify", rec.path, "--port", "sim", "--model", "full", "--json",
+              env=cli_env(board))
     assert run.code == 0, run.out + run.err
     d = run.json()
     assert d["status"] == "ok" and d["als"] is FIT_ALS[board]
-    plain = reference.fit(rec.mag.astype(float), "auto")
+    plain = reference.fit(rec.mag.astype(float), "full")
     moved = _relative_a_inv(np.array(d["board"]["A_inv"]), plain.a_inv)
     if FIT_ALS[board]:
         assert moved > 10 * AGREEMENT  # the correction is on
