@@ -1036,35 +1036,13 @@ TEST(FitPredictedError, NoiseFreeIsNearZeroAFailureZeroAndAutoKeepsItsModels) {
   }
 }
 
-TEST(FitAuto, TakesTheFrobeniusAnswerWhichHasLessNoiseBias) {
+TEST(FitAuto, TakesTheFrobeniusAnswerAndRemovesMostOfTheNoiseBias) {
   // docs/MODELS.md, "auto": on a round-ish ellipsoid (inside the k = 4 set)
-  // `full` by name is the tutorial's k = 4 fit, auto's `full` the Frobenius
-  // one; with many noisy samples (bias, not variance) the latter is closer
-  Rng rng(920);
-  const double s[3] = {1.5, 1.2, 1}, b[3] = {1200, -800, 300};
-  const Truth t = synth::make_truth(3000, s, synth::random_rotation(rng), b);
-  std::vector<double> by_name, by_auto;
-  for (int rep = 0; rep < 5; rep++) {
-    SCOPED_TRACE(rep);
-    const auto v = synth::samples(t, 20000, 0.03, rng);
-    ifit_result named, chosen;
-    ASSERT_EQ(fit(v, IFIT_MODEL_FULL, &named), IFIT_OK);
-    ASSERT_EQ(fit(v, IFIT_MODEL_AUTO, &chosen), IFIT_OK);
-    EXPECT_EQ(named.branch, IFIT_BRANCH_LG);
-    EXPECT_EQ(chosen.model, IFIT_MODEL_FULL);
-    EXPECT_EQ(chosen.branch, IFIT_BRANCH_FROBENIUS);
-    by_name.push_back(worst_direction_deg(named, t, rng));
-    by_auto.push_back(worst_direction_deg(chosen, t, rng));
-  }
-  EXPECT_LT(median(by_auto), 0.75 * median(by_name))
-      << median(by_auto) << " vs " << median(by_name);
-}
-
-TEST(FitAuto, RemovesMostOfTheNoiseBiasAndReportsThePlainResidual) {
-  // docs/MODELS.md, "auto": the chosen model solved again on moments
-  // corrected for the noise its plain fit's residual implies. With many
-  // noisy samples the k = 4 fit by name keeps its bias, the Frobenius one
-  // about half of it; the corrected one little.
+  // `full` by name is the tutorial's k = 4 fit; auto's `full` is the
+  // Frobenius one, solved again on moments corrected for the noise its
+  // residual implies. With many noisy samples (bias, not variance) k = 4
+  // keeps its bias, the Frobenius answer alone about half of it (0.52 of
+  // k = 4's error here), the corrected one little.
   Rng rng(921);
   const double s[3] = {1.5, 1.2, 1}, b[3] = {-900, 400, 1600};
   const Truth t = synth::make_truth(3000, s, synth::random_rotation(rng), b);
@@ -1075,7 +1053,9 @@ TEST(FitAuto, RemovesMostOfTheNoiseBiasAndReportsThePlainResidual) {
     ifit_result named, chosen;
     ASSERT_EQ(fit(v, IFIT_MODEL_FULL, &named), IFIT_OK);
     ASSERT_EQ(fit(v, IFIT_MODEL_AUTO, &chosen), IFIT_OK);
+    EXPECT_EQ(named.branch, IFIT_BRANCH_LG);
     ASSERT_EQ(chosen.model, IFIT_MODEL_FULL);
+    EXPECT_EQ(chosen.branch, IFIT_BRANCH_FROBENIUS);
     // what auto chose by: the plain fit's residual, which the model's own is
     EXPECT_EQ(chosen.residual_rms, chosen.model_residual[IFIT_MODEL_FULL - 1]);
     EXPECT_GT(chosen.error_deg, 0.0f);
