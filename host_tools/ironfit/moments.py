@@ -69,6 +69,11 @@ def as_int16_samples(samples: np.ndarray) -> np.ndarray:
     return arr.astype(np.int64)
 
 
+def mean_moments(w: np.ndarray) -> np.ndarray:
+    """The 35 mean moments E[x^a y^b z^c] of float samples (n x 3), in EXPONENTS order."""
+    return np.array([np.mean(w[:, 0] ** a * w[:, 1] ** b * w[:, 2] ** c) for a, b, c in EXPONENTS])
+
+
 def _products(chunk: np.ndarray) -> np.ndarray:
     """x^a y^b z^c for every sample (rows) and every canonical exponent (columns), int64."""
     powers = [np.ones_like(chunk)]

@@ -21,7 +21,7 @@ import numpy as np
 
 from . import als, reference
 from .coverage import BOARD_COVERAGE_MIN
-from .moments import EXPONENTS
+from .moments import EXPONENTS, mean_moments
 
 ERROR_DEG = 2.0 * 180.0 / math.pi  # degrees per unit of sqrt(residual / (n lambda2))
 WEAK_ITERS = 3  # lib/ironfit/src/ifit_solve.c, IFIT_WEAK_ITERS
@@ -59,11 +59,6 @@ def _half_exponent(t: float, scaled_sq: Callable[[float], float]) -> int:
     ft, et = math.frexp(t)
     _, e = math.frexp(ft * ft * scaled_sq(t))
     return math.floor((e + 2 * et) / 2)
-
-
-def _moments(w: np.ndarray) -> np.ndarray:
-    """The 35 mean moments E[x^a y^b z^c] in ironfit.moments.EXPONENTS order."""
-    return np.array([np.mean(w[:, 0] ** a * w[:, 1] ** b * w[:, 2] ** c) for a, b, c in EXPONENTS])
 
 
 Quadric = tuple[np.ndarray, np.ndarray, float]
@@ -119,7 +114,7 @@ def predicted_error_deg(
             raw, v = _planar(m, np.asarray(a_inv, dtype=float), np.asarray(b, dtype=float))
             return _error_deg(raw, raw, v, _QUAD_PLANAR, 3, len(m))
         c, k = board_frame(m, 3)
-        return _error_3d(_moments((m - c) / 2.0**k), c, k, len(m), model, a_inv, b, noise_var)
+        return _error_3d(mean_moments((m - c) / 2.0**k), c, k, len(m), model, a_inv, b, noise_var)
 
 
 def predicted_error_moments(

@@ -17,7 +17,7 @@ import numpy as np
 
 from . import prediction
 from .coverage import coverage_fraction
-from .moments import EXPONENTS
+from .moments import mean_moments
 from .result import (
     BRANCH_FROBENIUS,
     BRANCH_LG,
@@ -447,12 +447,6 @@ def _fit_auto(data: _Data) -> FitResult:
 DENOISE_TRIES = 3  # s2, s2/2, s2/4: the C core's denoise_auto
 
 
-def _moments_w(w: np.ndarray) -> np.ndarray:
-    """The 35 mean moments of the w coordinates (ironfit.moments.EXPONENTS order)."""
-    x, y, z = w.T
-    return np.array([np.mean(x**a * y**b * z**c) for a, b, c in EXPONENTS])
-
-
 def _denoised(data: _Data, plain: FitResult) -> FitResult:
     """auto's noise correction, as the C core's denoise_auto (docs/MODELS.md, "auto").
 
@@ -466,7 +460,7 @@ def _denoised(data: _Data, plain: FitResult) -> FitResult:
     frame = data.frame_3d
     # in w units (A_inv sigma is the w frame's A_inv): no square of sigma to overflow
     s2_w = 3.0 * plain.residual_rms**2 / float(np.sum((np.asarray(plain.a_inv) * frame.sigma) ** 2))
-    mu = _moments_w(frame.w)
+    mu = mean_moments(frame.w)
     for k in range(DENOISE_TRIES):
         corrected = als.scatter(als.correct_moments(mu, s2_w * 0.5**k))
         try:
