@@ -290,6 +290,27 @@ def test_the_warm_up_length_is_the_headers():
     assert int(warm.group(1)) * int(every.group(1)) == core.ENG_WARM_UP_N
 
 
+def test_the_ellipsoid_anchor_keeps_the_spikes_off_an_elongated_ellipsoid():
+    """On a 3:3:1 ellipsoid the sphere band spans the whole shell and takes the spikes that
+    land in it; the engine built with the ellipsoid anchor (docs/MODELS.md, "Outlier gate")
+    gates about that and keeps nearly all of them out."""
+    opts = {"n": 3000, "seed": 5, "noise": 0.005, "axes": (3.0, 3.0, 1.0)}
+    clean = synth.generate(synth.SynthOptions(**opts))
+    spiky = synth.generate(synth.SynthOptions(**opts, outliers=0.01))
+    spikes = set(np.flatnonzero((spiky.mag != clean.mag).any(axis=1)).tolist())
+    t = spiky.truth
+    leaked, err = {}, {}
+    for ell in (False, True):
+        run = core.engine_collect(spiky.mag, "full", als=ell, ellipsoid=ell)
+        assert set(run.gated) <= spikes  # no clean sample lost
+        leaked[ell] = len(set(run.rows) & spikes)
+        r = run.result
+        err[ell] = metrics.worst_direction_error_deg(
+            np.array(r.a_inv).reshape(3, 3), np.array(r.b), t.a, t.b)
+    assert leaked[True] <= 2 and leaked[False] >= 10  # measured: 0 and 14 of 30
+    assert err[True] < 0.2 and err[False] > 2.0  # measured: 0.045 and 7.7 degrees
+
+
 def test_engine_collection_gates_spikes_for_the_sensor_only():
     """The engine as the board runs it: a sensor collection keeps spikes out of its sums
     (docs/MODELS.md, "Outlier gate"), a host collection takes every sample, and without

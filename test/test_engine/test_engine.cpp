@@ -563,6 +563,45 @@ TEST(EngineGate, AnElongatedEllipsoidLosesNoSample) {
   }
 }
 
+TEST(EngineGate, SpikesOnAnElongatedEllipsoid) {
+  // 3:3:1, every 100th sample a spike: the sphere band spans the whole shell
+  // (0.4..1.2 radii) and passes the spikes that land within it; the ellipsoid
+  // anchor's band about |h| = 1 keeps them out (ifit_engine.h, "Outlier gate").
+  board::Truth t{};
+  const double axes[3] = {3000.0, 3000.0, 1000.0};
+  for (int i = 0; i < 3; i++) t.a[i][i] = axes[i], t.b[i] = kCentre[i];
+  t.field = 2080.0;  // det(A)^(1/3), counts
+  for (unsigned seed : {51u, 52u}) {
+    std::vector<bool> spike;
+    const auto v = with_spikes(t, 4000, seed, &spike);
+    ifit_engine e;
+    ifit_engine_init(&e);
+    ASSERT_EQ(ifit_engine_start(&e, IFIT_MODEL_FULL, 0, IFIT_ENG_SRC_SENSOR), IFIT_ENG_OK);
+    int spikes = 0, leaked = 0, clean_gated = 0;
+    for (size_t i = 0; i < v.size(); i++) {
+      const size_t before = e.mom.n;
+      const ifit_eng_status st = ifit_engine_add(&e, v[i].x, v[i].y, v[i].z, 0);
+      spikes += spike[i];
+      leaked += spike[i] && e.mom.n == before + 1;
+      clean_gated += st == IFIT_ENG_GATED && !spike[i];
+    }
+    ifit_result r;
+    ASSERT_EQ(ifit_engine_stop(&e, &r, work()), IFIT_ENG_OK);
+    ASSERT_EQ(r.status, IFIT_OK);
+    EXPECT_EQ(spikes, 40);
+    EXPECT_EQ(clean_gated, 0) << seed;  // no clean sample lost either way
+#if IFIT_ENG_ELLIPSOID_GATE
+    EXPECT_LE(leaked, 2) << seed;  // measured: 1 (before the first ellipsoid anchor)
+    EXPECT_LT(worst_deg(r, t), 0.05) << seed;
+#else
+    // the limit of the sphere band, which the ellipsoid anchor lifts (measured: 18
+    // leaked, 2.5 and 7.7 degrees)
+    EXPECT_GE(leaked, 10) << seed;
+    EXPECT_GT(worst_deg(r, t), 1.0) << seed;
+#endif
+  }
+}
+
 TEST(EngineGate, ASlowSweepLosesNoSample) {
   // The board turned once from +z to -z (a spiral): the first anchor comes from a
   // short arc near the pole, yet the gate takes the whole sweep.
@@ -606,10 +645,22 @@ TEST(EngineGate, ARunOfOutliersOpensTheGateUntilASampleFitsAgain) {
                            static_cast<int16_t>(kCentre[1]), static_cast<int16_t>(kCentre[2])};
   EXPECT_EQ(ifit_engine_add(&e, near[0], near[1], near[2], 0), IFIT_ENG_OK);
   EXPECT_EQ(ifit_engine_add(&e, far[0], far[1], far[2], 0), IFIT_ENG_GATED);
+#if IFIT_ENG_ELLIPSOID_GATE
+  // the band's edges along +x about the ellipsoid anchor: |A_inv (m - b)|^2 from
+  // ell_lo2 to ell_hi2
+  ASSERT_GT(e.ell_hi2, 0.0f);
+  const int16_t cx = static_cast<int16_t>(std::lround(e.ell[9])),
+                cy = static_cast<int16_t>(std::lround(e.ell[10])),
+                cz = static_cast<int16_t>(std::lround(e.ell[11]));
+  const double col = std::sqrt(e.ell[0] * e.ell[0] + e.ell[3] * e.ell[3] + e.ell[6] * e.ell[6]);
+  const int r = static_cast<int>(1.0 / col), lo = static_cast<int>(std::sqrt(e.ell_lo2) / col),
+            hi = static_cast<int>(std::sqrt(e.ell_hi2) / col);
+#else
   // the band's edges about the anchor: gate_lo and gate_hi 64ths of its radius
   const int16_t cx = e.anchor_c[0], cy = e.anchor_c[1], cz = e.anchor_c[2];
   const int r = e.anchor_r, lo = r * e.gate_lo / 64, hi = r * e.gate_hi / 64;
-  // (to 8 counts: the gate compares in 4-count steps)
+#endif
+  // (to 8 counts: the sphere gate compares in 4-count steps)
   EXPECT_EQ(ifit_engine_add(&e, static_cast<int16_t>(cx + lo + 8), cy, cz, 0), IFIT_ENG_OK);
   EXPECT_EQ(ifit_engine_add(&e, static_cast<int16_t>(cx + lo - 8), cy, cz, 0), IFIT_ENG_GATED);
   EXPECT_EQ(ifit_engine_add(&e, static_cast<int16_t>(cx + hi - 8), cy, cz, 0), IFIT_ENG_OK);

@@ -205,6 +205,41 @@ static IFIT_NOINLINE void eng_estimate(ifit_engine *e) {
   }
 }
 
+#if IFIT_ENG_ELLIPSOID_GATE
+/* The ellipsoid anchor (ifit_engine.h, "Outlier gate"): a full estimate of
+ * the sums so far, if it fits them at least as well as the sphere anchor's
+ * estimate did and its field is within a factor 2 of the sphere's radius.
+ * Its band: |h| within 1 +- (4 residuals + 1/32), as squares. A failed or
+ * implausible estimate keeps the last anchor. */
+static IFIT_NOINLINE void ellipsoid_estimate(ifit_engine *e) {
+  ifit_result r;
+  if (ifit_fit_estimate(&e->mom, IFIT_MODEL_FULL, &r) != IFIT_OK ||
+      !(r.residual_rms <= e->residual) ||
+      !(r.field < 2.0f * (float)e->anchor_r && 2.0f * r.field > (float)e->anchor_r)) {
+    return;
+  }
+  memcpy(e->ell, r.a_inv, sizeof e->ell);  /* a_inv[9], b[3]: consecutive in ifit_result */
+  const float w = 4.0f * r.residual_rms + 0.03125f;
+  e->ell_lo2 = w < 1.0f ? (1.0f - w) * (1.0f - w) : 0.0f;
+  e->ell_hi2 = (1.0f + w) * (1.0f + w);
+}
+typedef char ifit_eng_check_ell[offsetof(ifit_result, b) ==
+                                        offsetof(ifit_result, a_inv) + 9u * sizeof(float) ? 1 : -1];
+
+/* Whether the raw sample v (counts) lies outside the ellipsoid anchor's band. */
+static IFIT_NOINLINE uint8_t ellipsoid_outlier(const ifit_engine *e, const int16_t v[3]) {
+  float d[3], s = 0.0f;
+  for (uint8_t i = 0; i < 3; i++) {
+    d[i] = (float)v[i] - e->ell[9 + i];
+  }
+  for (uint8_t i = 0; i < 3; i++) {
+    const float h = ifit_dot(&e->ell[3 * i], d, 3);
+    s += h * h;
+  }
+  return s < e->ell_lo2 || s > e->ell_hi2;
+}
+#endif
+
 /* ---- calls ------------------------------------------------------------------ */
 
 void ifit_engine_init(ifit_engine *e) {
@@ -303,7 +338,13 @@ IFIT_AFTER_FP IFIT_NO_SHRINK_WRAP ifit_eng_status ifit_engine_add(ifit_engine *e
   for (uint8_t i = 0; i < 3; i++) {
     h[i] = (int32_t)v[i] - e->anchor_c[i];
   }
+#if IFIT_ENG_ELLIPSOID_GATE
+  /* against a sphere anchor v is the raw sample */
+  const uint8_t gate_ell = e->ell_hi2 != 0.0f && e->anchor_model == IFIT_MODEL_SPHERE;
+  if (gating(e) && (gate_ell ? ellipsoid_outlier(e, v) : outlier(e, h))) {
+#else
   if (gating(e) && outlier(e, h)) {
+#endif
     if (e->gate_run < IFIT_ENG_GATE_RUN) {
       e->gate_run++;
       e->gated += e->gated != 0xFFFFu;
@@ -325,6 +366,15 @@ IFIT_AFTER_FP IFIT_NO_SHRINK_WRAP ifit_eng_status ifit_engine_add(ifit_engine *e
     eng_estimate(e);
     IFIT_MARK_END(IFIT_MARK_ESTIMATE);
     warm_up(e);
+#if IFIT_ENG_ELLIPSOID_GATE
+    /* after the warm-up, 3-D sensor collections against a sphere anchor */
+    const uint16_t n = e->mom.n;
+    if ((n < IFIT_ENG_ELLIPSOID_DENSE_N || n % IFIT_ENG_ELLIPSOID_EVERY == 0u) && n != 0u &&
+        e->warming == 0u && gating(e) && e->anchor_model == IFIT_MODEL_SPHERE &&
+        e->model != IFIT_MODEL_PLANAR) {
+      ellipsoid_estimate(e);
+    }
+#endif
   }
   return target_reached(e) ? IFIT_ENG_TARGET : IFIT_ENG_OK;
 }

@@ -76,7 +76,14 @@
  * bins, none at all) and by the binning centre's lag (at most 1/32 of the
  * radius), within the widest band. A sphere with 1 % noise
  * narrows to about 0.88..1.12 radii by 1,000 samples; an elongated ellipsoid keeps the
- * widest (a 3:3:1 one spans 0.4 to 1.2 radii of its sphere fit). A run of
+ * widest (a 3:3:1 one spans 0.4 to 1.2 radii of its sphere fit), and so
+ * passes the spikes that land in it. Built with IFIT_ENG_ELLIPSOID_GATE (not
+ * on AVR yet, see below), a 3-D sensor collection also fits the full model to its
+ * sums after the warm-up, at every estimate below IFIT_ENG_ELLIPSOID_DENSE_N
+ * samples and every IFIT_ENG_ELLIPSOID_EVERY after, and once one such estimate fits the sums
+ * at least as well as the sphere's (its field within a factor 2 of the
+ * sphere's radius) the gate's band is about it instead: |A_inv (m - b)|
+ * within 1 +- (4 residuals + 1/32). A run of
  * IFIT_ENG_GATE_RUN gated samples in a row is not a spike but a wrong
  * anchor (a short arc fitted early) or a changed field: from then on the
  * gate takes every sample until one falls inside the band again, so at
@@ -158,6 +165,19 @@ const char *ifit_engine_hint_name(uint8_t hint);
 #define IFIT_ENG_WARM_UPS 2u
 #define IFIT_ENG_WARM_UP_N (2u * IFIT_ENG_ESTIMATE_EVERY)
 
+/* Build option: the outlier gate's ellipsoid anchor ("Outlier gate"
+ * above): 56 bytes of RAM, about 700 bytes of AVR flash, and a full
+ * estimate beside the sphere's, 1.7 M AVR cycles (106 ms at 16 MHz). That
+ * stall costs the AVR firmware samples at 50 Hz (measured on the Mega: 20
+ * of 253), so no AVR image has it yet (docs/MODELS.md, "Outlier gate");
+ * off unless defined to 1. A 32-bit board solves it in about a
+ * millisecond. */
+#ifndef IFIT_ENG_ELLIPSOID_GATE
+#define IFIT_ENG_ELLIPSOID_GATE 0
+#endif
+#define IFIT_ENG_ELLIPSOID_DENSE_N 512u  /* below it, at every estimate */
+#define IFIT_ENG_ELLIPSOID_EVERY 128u    /* beyond it, every this many samples */
+
 /* Fields are read-only for callers: change them only through the calls.
  * The small ones come first (cheap to reach on AVR), the sums last. */
 typedef struct {
@@ -180,6 +200,11 @@ typedef struct {
   uint8_t      warming;    /* the warm-up's starts over still to come */
   ifit_cov     cov;        /* bins hit since the anchor was set */
   ifit_moments mom;        /* exact sums of the samples taken */
+#if IFIT_ENG_ELLIPSOID_GATE
+  float        ell[12];    /* the ellipsoid anchor: A_inv (row-major), then b, counts */
+  float        ell_lo2;    /* its band on |A_inv (m - b)|^2; ell_hi2 0: none yet */
+  float        ell_hi2;
+#endif
 } ifit_engine;
 
 /* Floats first, then the 16-bit and 8-bit fields: the same offsets on AVR
@@ -205,7 +230,8 @@ ifit_eng_status ifit_engine_start(ifit_engine *e, uint8_t model, uint16_t target
  * refused (IFIT_ENG_SKIPPED). An outlier of a sensor collection is refused
  * as IFIT_ENG_GATED. At the target count, or when the sums are full
  * (65,535 samples), IFIT_ENG_TARGET. Every IFIT_ENG_ESTIMATE_EVERY
- * samples this call also runs the running estimate (a sphere fit). */
+ * samples this call also runs the running estimate (a sphere fit; with
+ * IFIT_ENG_ELLIPSOID_GATE also a full one, see "Outlier gate"). */
 ifit_eng_status ifit_engine_add(ifit_engine *e, int16_t x, int16_t y, int16_t z,
                                 uint8_t saturated);
 
