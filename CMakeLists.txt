@@ -23,22 +23,15 @@ target_include_directories(ironfit PUBLIC lib/ironfit/src)
 target_compile_options(ironfit PRIVATE ${IFIT_WARN})
 target_link_libraries(ironfit PRIVATE m)
 
-# The same core with the noise-bias correction (IFIT_ALS, ironfit.h): the
-# host tools' float32 ALS (core.library(als=True)); not in the firmware yet.
+# The same core as the Mega builds it: with the noise-bias correction
+# (IFIT_ALS, ironfit.h) and the outlier gate's ellipsoid anchor
+# (IFIT_ENG_ELLIPSOID_GATE): the host tools' float32 ALS and the Mega's
+# engine (core.library(als=True)).
 add_library(ironfit_als SHARED ${IFIT_CORE_SRC})
 target_include_directories(ironfit_als PUBLIC lib/ironfit/src)
 target_compile_options(ironfit_als PRIVATE ${IFIT_WARN})
-target_compile_definitions(ironfit_als PRIVATE IFIT_ALS=1)
+target_compile_definitions(ironfit_als PRIVATE IFIT_ALS=1 IFIT_ENG_ELLIPSOID_GATE=1)
 target_link_libraries(ironfit_als PRIVATE m)
-
-# The core with the noise-bias correction and the outlier gate's ellipsoid
-# anchor (IFIT_ENG_ELLIPSOID_GATE, ifit_engine.h): what a board fast enough
-# for the anchor's estimate runs (core.library(ellipsoid=True)); no AVR image.
-add_library(ironfit_ell SHARED ${IFIT_CORE_SRC})
-target_include_directories(ironfit_ell PUBLIC lib/ironfit/src)
-target_compile_options(ironfit_ell PRIVATE ${IFIT_WARN})
-target_compile_definitions(ironfit_ell PRIVATE IFIT_ALS=1 IFIT_ENG_ELLIPSOID_GATE=1)
-target_link_libraries(ironfit_ell PRIVATE m)
 
 # The calibration core computes in float only (on AVR double is float, and
 # the host must compute the same thing): any promotion to double is an error.
@@ -61,21 +54,14 @@ target_include_directories(ifit_libs PUBLIC ${IFIT_LIB_DIRS})
 target_compile_options(ifit_libs PRIVATE ${IFIT_WARN} ${IFIT_SAN})
 target_link_options(ifit_libs PUBLIC ${IFIT_SAN})
 target_link_libraries(ifit_libs PUBLIC m)
-# the core with IFIT_ALS, for test/test_als
+# the core as the Mega builds it (IFIT_ALS, the ellipsoid anchor), for
+# test/test_als and test_engine_als
 add_library(ifit_core_als STATIC ${IFIT_CORE_SRC})
 target_include_directories(ifit_core_als PUBLIC lib/ironfit/src)
 target_compile_options(ifit_core_als PRIVATE ${IFIT_WARN} ${IFIT_SAN})
-target_compile_definitions(ifit_core_als PUBLIC IFIT_ALS=1)
+target_compile_definitions(ifit_core_als PUBLIC IFIT_ALS=1 IFIT_ENG_ELLIPSOID_GATE=1)
 target_link_options(ifit_core_als PUBLIC ${IFIT_SAN})
 target_link_libraries(ifit_core_als PUBLIC m)
-
-# the core with IFIT_ALS and the ellipsoid anchor, for test_engine_ell
-add_library(ifit_core_ell STATIC ${IFIT_CORE_SRC})
-target_include_directories(ifit_core_ell PUBLIC lib/ironfit/src)
-target_compile_options(ifit_core_ell PRIVATE ${IFIT_WARN} ${IFIT_SAN})
-target_compile_definitions(ifit_core_ell PUBLIC IFIT_ALS=1 IFIT_ENG_ELLIPSOID_GATE=1)
-target_link_options(ifit_core_ell PUBLIC ${IFIT_SAN})
-target_link_libraries(ifit_core_ell PUBLIC m)
 
 find_package(GTest REQUIRED)
 enable_testing()
@@ -99,13 +85,13 @@ foreach(dir ${IFIT_SUITES})
     endif()
     add_test(NAME ${suite} COMMAND ${suite} WORKING_DIRECTORY ${CMAKE_SOURCE_DIR})
     if(suite STREQUAL "test_engine")
-      # the engine again with the outlier gate's ellipsoid anchor
-      # (IFIT_ENG_ELLIPSOID_GATE, ifit_engine.h): the same intake rules must hold
-      add_executable(test_engine_ell ${suite_src})
-      target_include_directories(test_engine_ell PRIVATE test ${IFIT_LIB_DIRS})
-      target_compile_options(test_engine_ell PRIVATE ${IFIT_WARN} ${IFIT_SAN})
-      target_link_libraries(test_engine_ell PRIVATE ifit_core_ell GTest::gtest)
-      add_test(NAME test_engine_ell COMMAND test_engine_ell WORKING_DIRECTORY ${CMAKE_SOURCE_DIR})
+      # the engine again as the Mega builds it, with the outlier gate's ellipsoid
+      # anchor (IFIT_ENG_ELLIPSOID_GATE, ifit_engine.h): the same intake rules hold
+      add_executable(test_engine_als ${suite_src})
+      target_include_directories(test_engine_als PRIVATE test ${IFIT_LIB_DIRS})
+      target_compile_options(test_engine_als PRIVATE ${IFIT_WARN} ${IFIT_SAN})
+      target_link_libraries(test_engine_als PRIVATE ifit_core_als GTest::gtest)
+      add_test(NAME test_engine_als COMMAND test_engine_als WORKING_DIRECTORY ${CMAKE_SOURCE_DIR})
     endif()
   endif()
 endforeach()

@@ -1,9 +1,9 @@
 # Native build of the portable core and every GoogleTest suite, and the
 # core's AVR checks.
 #   make native          configure (once) and build everything in build/native
-#   make core-lib        build/native/libironfit.so, libironfit_als.so (the core
-#                        with IFIT_ALS) and libironfit_ell.so (with IFIT_ALS and
-#                        IFIT_ENG_ELLIPSOID_GATE) only, for the Python tools
+#   make core-lib        build/native/libironfit.so (the Uno's core) and
+#                        libironfit_als.so (the Mega's: IFIT_ALS and the
+#                        ellipsoid gate) only, for the Python tools
 #   make test-native     every native suite under test/ (ctest)
 #   make test-avr-core   lib/ironfit/src/*.c with avr-gcc -Werror -Os for the
 #                        ATmega328P, linked into a probe calling the whole API
@@ -28,7 +28,7 @@ native: $(NATIVE_CMAKE)
 	$(NATIVE_LOCK) cmake --build $(NATIVE_DIR) -j2
 
 core-lib: $(NATIVE_CMAKE)
-	$(NATIVE_LOCK) cmake --build $(NATIVE_DIR) --target ironfit ironfit_als ironfit_ell -j2
+	$(NATIVE_LOCK) cmake --build $(NATIVE_DIR) --target ironfit ironfit_als -j2
 
 test-native: native
 	ctest --test-dir $(NATIVE_DIR) --output-on-failure

@@ -28,9 +28,6 @@ DEFAULT_LIBRARY = REPO_ROOT / "build" / "native" / "libironfit.so"
 # The same core built with IFIT_ALS (ironfit.h): ifit_fit removes the noise bias
 # (docs/MODELS.md, "Noise-bias correction") in the board's float32; not in the firmware yet.
 ALS_LIBRARY = REPO_ROOT / "build" / "native" / "libironfit_als.so"
-# ... with IFIT_ALS and the outlier gate's ellipsoid anchor (IFIT_ENG_ELLIPSOID_GATE): the
-# engine of a board fast enough for the anchor's estimate; no AVR image has it
-ELL_LIBRARY = REPO_ROOT / "build" / "native" / "libironfit_ell.so"
 LIBRARY_ENV = "IRONFIT_CORE_LIB"
 
 MODEL_CODES = {name: code for code, name in enumerate(MODEL_CHOICES)}  # IFIT_MODEL_*
@@ -115,14 +112,26 @@ class Engine(ctypes.Structure):
     ]
 
 
+# IFIT_ELL_STAGE_FLOATS (ifit_engine.h): the staged estimate's storage, opaque here
+ELL_STAGE_FLOATS = 144
+
+
+class EllStage(ctypes.Union):
+    """The engine's ell_stage: floats, aligned as a pointer."""
+
+    _fields_ = [("f", ctypes.c_float * ELL_STAGE_FLOATS), ("align", ctypes.c_void_p)]
+
+
 class EngineEllipsoid(Engine):
-    """ifit_engine of a core built with IFIT_ENG_ELLIPSOID_GATE: the ellipsoid anchor's
-    fields follow the sums."""
+    """ifit_engine of a core built with IFIT_ENG_ELLIPSOID_GATE (the Mega's, the host's
+    ALS build): the ellipsoid anchor's fields follow the sums."""
 
     _fields_ = [
         ("ell", ctypes.c_float * 12),
         ("ell_lo2", ctypes.c_float),
         ("ell_hi2", ctypes.c_float),
+        ("ell_step", ctypes.c_uint8),
+        ("ell_stage", EllStage),
     ]
 
 
@@ -191,11 +200,9 @@ def _load(path: Path) -> ctypes.CDLL:
     return lib
 
 
-def library(als: bool = False, ellipsoid: bool = False) -> ctypes.CDLL:
+def library(als: bool = False) -> ctypes.CDLL:
     """The loaded core (CoreLibraryError with a `make core-lib` hint if it is missing);
-    als: its IFIT_ALS build; ellipsoid: its build with IFIT_ALS and the ellipsoid anchor."""
-    if ellipsoid:
-        return _load(ELL_LIBRARY)
+    als: its build as the Mega's (IFIT_ALS and the outlier gate's ellipsoid anchor)."""
     return _load(ALS_LIBRARY if als else library_path())
 
 
@@ -351,15 +358,14 @@ def engine_collect(
     source: str = "sensor",
     target: int = 0,
     als: bool = False,
-    ellipsoid: bool = False,
 ) -> EngineRun:
     """Collect int16 samples as the board does (ifit_engine: its outlier gate for a sensor
     collection, its running coverage), then solve: the firmware's path from sample to fit.
     `target`: stop once that many are taken, as `cal start MODEL N` does (0: all);
-    `als`: with the IFIT_ALS build of the core; `ellipsoid`: with its build that adds the
-    outlier gate's ellipsoid anchor (docs/MODELS.md, "Outlier gate")."""
-    lib = library(als, ellipsoid)
-    engine = EngineEllipsoid() if ellipsoid else Engine()
+    `als`: with the core built as the Mega's, IFIT_ALS and the outlier gate's ellipsoid
+    anchor (docs/MODELS.md, "Outlier gate")."""
+    lib = library(als)
+    engine = EngineEllipsoid() if als else Engine()
     ref = ctypes.byref(engine)
     lib.ifit_engine_init(ref)
     if lib.ifit_engine_start(ref, MODEL_CODES[model], target, ENG_SOURCES[source]) != ENG_OK:

@@ -282,6 +282,12 @@ def test_the_boards_coverage_limit_is_the_headers():
     assert match and float(match.group(1)) == coverage.BOARD_COVERAGE_MIN
 
 
+def test_the_ellipsoid_stage_size_is_the_headers():
+    header = (HEADER_DIR / "ifit_engine.h").read_text(encoding="utf-8")
+    match = re.search(r"#define IFIT_ELL_STAGE_FLOATS (\d+)", header)
+    assert match and int(match.group(1)) == core.ELL_STAGE_FLOATS
+
+
 def test_the_warm_up_length_is_the_headers():
     header = (HEADER_DIR / "ifit_engine.h").read_text(encoding="utf-8")
     every = re.search(r"#define IFIT_ENG_ESTIMATE_EVERY (\d+)u", header)
@@ -292,8 +298,8 @@ def test_the_warm_up_length_is_the_headers():
 
 def test_the_ellipsoid_anchor_keeps_the_spikes_off_an_elongated_ellipsoid():
     """On a 3:3:1 ellipsoid the sphere band spans the whole shell and takes the spikes that
-    land in it; the engine built with the ellipsoid anchor (docs/MODELS.md, "Outlier gate")
-    gates about that and keeps nearly all of them out."""
+    land in it; the Mega's engine (the ALS build) gates about its ellipsoid anchor
+    (docs/MODELS.md, "Outlier gate") and keeps nearly all of them out."""
     opts = {"n": 3000, "seed": 5, "noise": 0.005, "axes": (3.0, 3.0, 1.0)}
     clean = synth.generate(synth.SynthOptions(**opts))
     spiky = synth.generate(synth.SynthOptions(**opts, outliers=0.01))
@@ -301,7 +307,7 @@ def test_the_ellipsoid_anchor_keeps_the_spikes_off_an_elongated_ellipsoid():
     t = spiky.truth
     leaked, err = {}, {}
     for ell in (False, True):
-        run = core.engine_collect(spiky.mag, "full", als=ell, ellipsoid=ell)
+        run = core.engine_collect(spiky.mag, "full", als=ell)
         assert set(run.gated) <= spikes  # no clean sample lost
         leaked[ell] = len(set(run.rows) & spikes)
         r = run.result

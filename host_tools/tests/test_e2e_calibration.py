@@ -107,7 +107,8 @@ def test_raw_samples_streamed_while_collecting_are_the_ones_summed(board, tmp_pa
 @each_board
 def test_the_boards_outlier_gate_is_the_engines_on_the_streamed_samples(board, tmp_path):
     """With spikes in the data, the board's sums are those of the host's run of the same
-    engine (core.engine_collect, the gate included) over the samples it streamed."""
+    engine (core.engine_collect, the gate included: the Mega's with its ellipsoid anchor,
+    the ALS build's) over the samples it streamed."""
     rec = synthetic(tmp_path, n=3000, seed=27, outliers=0.02)
     with sim_board(board, data=rec.path, loop=True) as sb:
         streamed = collect_with_raw_stream(sb.board, STREAMED_SAMPLES)
@@ -115,7 +116,8 @@ def test_the_boards_outlier_gate_is_the_engines_on_the_streamed_samples(board, t
     mirrored = [
         run
         for start in range(len(streamed) - sums.n + 1)
-        if (run := core.engine_collect(streamed[start:], "auto", target=sums.n)).sums == sums
+        if (run := core.engine_collect(streamed[start:], "auto", target=sums.n,
+                                       als=board == "mega")).sums == sums
     ]
     assert len(mirrored) == 1, "no start in the stream gives the board's exact sums"
     assert len(mirrored[0].gated) >= 5  # 2 % spikes in about 600 samples: most were gated

@@ -205,41 +205,6 @@ static IFIT_NOINLINE void eng_estimate(ifit_engine *e) {
   }
 }
 
-#if IFIT_ENG_ELLIPSOID_GATE
-/* The ellipsoid anchor (ifit_engine.h, "Outlier gate"): a full estimate of
- * the sums so far, if it fits them at least as well as the sphere anchor's
- * estimate did and its field is within a factor 2 of the sphere's radius.
- * Its band: |h| within 1 +- (4 residuals + 1/32), as squares. A failed or
- * implausible estimate keeps the last anchor. */
-static IFIT_NOINLINE void ellipsoid_estimate(ifit_engine *e) {
-  ifit_result r;
-  if (ifit_fit_estimate(&e->mom, IFIT_MODEL_FULL, &r) != IFIT_OK ||
-      !(r.residual_rms <= e->residual) ||
-      !(r.field < 2.0f * (float)e->anchor_r && 2.0f * r.field > (float)e->anchor_r)) {
-    return;
-  }
-  memcpy(e->ell, r.a_inv, sizeof e->ell);  /* a_inv[9], b[3]: consecutive in ifit_result */
-  const float w = 4.0f * r.residual_rms + 0.03125f;
-  e->ell_lo2 = w < 1.0f ? (1.0f - w) * (1.0f - w) : 0.0f;
-  e->ell_hi2 = (1.0f + w) * (1.0f + w);
-}
-typedef char ifit_eng_check_ell[offsetof(ifit_result, b) ==
-                                        offsetof(ifit_result, a_inv) + 9u * sizeof(float) ? 1 : -1];
-
-/* Whether the raw sample v (counts) lies outside the ellipsoid anchor's band. */
-static IFIT_NOINLINE uint8_t ellipsoid_outlier(const ifit_engine *e, const int16_t v[3]) {
-  float d[3], s = 0.0f;
-  for (uint8_t i = 0; i < 3; i++) {
-    d[i] = (float)v[i] - e->ell[9 + i];
-  }
-  for (uint8_t i = 0; i < 3; i++) {
-    const float h = ifit_dot(&e->ell[3 * i], d, 3);
-    s += h * h;
-  }
-  return s < e->ell_lo2 || s > e->ell_hi2;
-}
-#endif
-
 /* ---- calls ------------------------------------------------------------------ */
 
 void ifit_engine_init(ifit_engine *e) {
@@ -318,6 +283,73 @@ IFIT_AFTER_FP static IFIT_NOINLINE uint8_t target_reached(const ifit_engine *e) 
   return n == IFIT_MOM_MAX_N || (e->target_n != 0u && n >= e->target_n);
 }
 
+#if IFIT_ENG_ELLIPSOID_GATE
+typedef char ifit_eng_check_stage[sizeof(ifit_ell_stage) <= sizeof(((ifit_engine *)0)->ell_stage)
+                                      ? 1 : -1];
+
+/* The ellipsoid anchor (ifit_engine.h, "Outlier gate") from its estimate
+ * r: taken if it fits the sums about as well as the sphere anchor's
+ * estimate did or better (a residual at most 1.25 times: on a sphere the
+ * Frobenius solve's runs a little above the sphere's own) and its field
+ * is within a factor 2 of the sphere's radius.
+ * Its band: |h| within 1 +- (4 residuals + 1/32), as squares. An
+ * implausible estimate keeps the last anchor. */
+static IFIT_NOINLINE void ellipsoid_anchor(ifit_engine *e, const ifit_result *r) {
+  if (!(r->residual_rms <= 1.25f * e->residual) ||
+      !(r->field < 2.0f * (float)e->anchor_r && 2.0f * r->field > (float)e->anchor_r)) {
+    return;
+  }
+  memcpy(e->ell, r->a_inv, sizeof e->ell);  /* a_inv[9], b[3]: consecutive in ifit_result */
+  const float w = 4.0f * r->residual_rms + 0.03125f;
+  e->ell_lo2 = w < 1.0f ? (1.0f - w) * (1.0f - w) : 0.0f;
+  e->ell_hi2 = (1.0f + w) * (1.0f + w);
+}
+typedef char ifit_eng_check_ell[offsetof(ifit_result, b) ==
+                                        offsetof(ifit_result, a_inv) + 9u * sizeof(float) ? 1 : -1];
+
+/* The staged estimate: step k on the taken sample IFIT_ENG_ELL_SPACING
+ * (k + 1) after a running estimate, so that the light samples between
+ * let the loop catch up with the sensor. It starts after the warm-up, for
+ * 3-D sensor collections against a sphere anchor, every time below
+ * IFIT_ENG_ELLIPSOID_DENSE_N samples and every IFIT_ENG_ELLIPSOID_EVERY
+ * after; a failed step ends it. ell_step counts the steps done. */
+static IFIT_NOINLINE void ellipsoid_step(ifit_engine *e) {
+  const uint16_t n = e->mom.n;
+  const uint8_t step = e->ell_step;
+  if (n % IFIT_ENG_ESTIMATE_EVERY != IFIT_ENG_ELL_SPACING * (step + 1u) ||
+      (step == 0u &&
+       !((n < IFIT_ENG_ELLIPSOID_DENSE_N ||
+          n % IFIT_ENG_ELLIPSOID_EVERY == IFIT_ENG_ELL_SPACING) &&
+         e->warming == 0u && gating(e) && e->anchor_model == IFIT_MODEL_SPHERE &&
+         e->model != IFIT_MODEL_PLANAR))) {
+    return;
+  }
+  ifit_result r;
+  e->ell_step = 0;
+  if (ifit_ellipsoid_step(&e->mom, (ifit_ell_stage *)(void *)&e->ell_stage, step, &r) ==
+      IFIT_OK) {
+    if (step == 2u) {
+      ellipsoid_anchor(e, &r);
+    } else {
+      e->ell_step = (uint8_t)(step + 1u);
+    }
+  }
+}
+
+/* Whether the raw sample v (counts) lies outside the ellipsoid anchor's band. */
+static IFIT_NOINLINE uint8_t ellipsoid_outlier(const ifit_engine *e, const int16_t v[3]) {
+  float d[3], s = 0.0f;
+  for (uint8_t i = 0; i < 3; i++) {
+    d[i] = (float)v[i] - e->ell[9 + i];
+  }
+  for (uint8_t i = 0; i < 3; i++) {
+    const float h = ifit_dot(&e->ell[3 * i], d, 3);
+    s += h * h;
+  }
+  return s < e->ell_lo2 || s > e->ell_hi2;
+}
+#endif
+
 IFIT_AFTER_FP IFIT_NO_SHRINK_WRAP ifit_eng_status ifit_engine_add(ifit_engine *e, int16_t x, int16_t y, int16_t z,
                                               uint8_t saturated) {
   if (e == NULL) {
@@ -366,16 +398,10 @@ IFIT_AFTER_FP IFIT_NO_SHRINK_WRAP ifit_eng_status ifit_engine_add(ifit_engine *e
     eng_estimate(e);
     IFIT_MARK_END(IFIT_MARK_ESTIMATE);
     warm_up(e);
-#if IFIT_ENG_ELLIPSOID_GATE
-    /* after the warm-up, 3-D sensor collections against a sphere anchor */
-    const uint16_t n = e->mom.n;
-    if ((n < IFIT_ENG_ELLIPSOID_DENSE_N || n % IFIT_ENG_ELLIPSOID_EVERY == 0u) && n != 0u &&
-        e->warming == 0u && gating(e) && e->anchor_model == IFIT_MODEL_SPHERE &&
-        e->model != IFIT_MODEL_PLANAR) {
-      ellipsoid_estimate(e);
-    }
-#endif
   }
+#if IFIT_ENG_ELLIPSOID_GATE
+  ellipsoid_step(e);
+#endif
   return target_reached(e) ? IFIT_ENG_TARGET : IFIT_ENG_OK;
 }
 

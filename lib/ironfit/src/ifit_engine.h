@@ -77,13 +77,15 @@
  * radius), within the widest band. A sphere with 1 % noise
  * narrows to about 0.88..1.12 radii by 1,000 samples; an elongated ellipsoid keeps the
  * widest (a 3:3:1 one spans 0.4 to 1.2 radii of its sphere fit), and so
- * passes the spikes that land in it. Built with IFIT_ENG_ELLIPSOID_GATE (not
- * on AVR yet, see below), a 3-D sensor collection also fits the full model to its
- * sums after the warm-up, at every estimate below IFIT_ENG_ELLIPSOID_DENSE_N
- * samples and every IFIT_ENG_ELLIPSOID_EVERY after, and once one such estimate fits the sums
- * at least as well as the sphere's (its field within a factor 2 of the
- * sphere's radius) the gate's band is about it instead: |A_inv (m - b)|
- * within 1 +- (4 residuals + 1/32). A run of
+ * passes the spikes that land in it. Built with IFIT_ENG_ELLIPSOID_GATE
+ * (ironfit.h: the Mega's default), a 3-D sensor collection also fits the
+ * full model to its sums after the warm-up, in steps spread over the
+ * samples after a running estimate (below), after every one below
+ * IFIT_ENG_ELLIPSOID_DENSE_N samples and every IFIT_ENG_ELLIPSOID_EVERY
+ * after; once such an estimate fits the sums about as well as the
+ * sphere's or better (its residual at most 1.25 times, its field within a
+ * factor 2 of the sphere's radius) the band is about it instead:
+ * |A_inv (m - b)| within 1 +- (4 residuals + 1/32). A run of
  * IFIT_ENG_GATE_RUN gated samples in a row is not a spike but a wrong
  * anchor (a short arc fitted early) or a changed field: from then on the
  * gate takes every sample until one falls inside the band again, so at
@@ -165,21 +167,18 @@ const char *ifit_engine_hint_name(uint8_t hint);
 #define IFIT_ENG_WARM_UPS 2u
 #define IFIT_ENG_WARM_UP_N (2u * IFIT_ENG_ESTIMATE_EVERY)
 
-/* Build option: the outlier gate's ellipsoid anchor ("Outlier gate"
- * above): 56 bytes of RAM, about 700 bytes of AVR flash, and a full
- * estimate beside the sphere's, 1.7 M AVR cycles (106 ms at 16 MHz). That
- * stall costs the AVR firmware samples at 50 Hz (measured on the Mega: 20
- * of 253), so no AVR image has it yet (docs/MODELS.md, "Outlier gate");
- * off unless defined to 1. A 32-bit board solves it in about a
- * millisecond. */
-#ifndef IFIT_ENG_ELLIPSOID_GATE
-#define IFIT_ENG_ELLIPSOID_GATE 0
-#endif
+/* The ellipsoid anchor's estimate (IFIT_ENG_ELLIPSOID_GATE, ironfit.h) is
+ * split into three steps (ifit_fit_int.h, ifit_ellipsoid_step), none a
+ * longer stall than the sphere estimate itself, IFIT_ENG_ELL_SPACING taken
+ * samples apart, its state kept in between in ell_stage. */
+#define IFIT_ELL_STAGE_FLOATS 144
+#define IFIT_ENG_ELL_SPACING 4u  /* taken samples between two of its steps */
 #define IFIT_ENG_ELLIPSOID_DENSE_N 512u  /* below it, at every estimate */
 #define IFIT_ENG_ELLIPSOID_EVERY 128u    /* beyond it, every this many samples */
 
 /* Fields are read-only for callers: change them only through the calls.
- * The small ones come first (cheap to reach on AVR), the sums last. */
+ * The small ones come first (cheap to reach on AVR), then the sums, then
+ * (IFIT_ENG_ELLIPSOID_GATE) the ellipsoid anchor. */
 typedef struct {
   uint8_t      state;      /* IFIT_ENG_* state */
   uint8_t      model;      /* model requested at start (IFIT_MODEL_*) */
@@ -204,6 +203,8 @@ typedef struct {
   float        ell[12];    /* the ellipsoid anchor: A_inv (row-major), then b, counts */
   float        ell_lo2;    /* its band on |A_inv (m - b)|^2; ell_hi2 0: none yet */
   float        ell_hi2;
+  uint8_t      ell_step;   /* the staged estimate's steps done (in ell_stage); 0: none */
+  union { float f[IFIT_ELL_STAGE_FLOATS]; void *align; } ell_stage;  /* ifit_fit_int.h */
 #endif
 } ifit_engine;
 

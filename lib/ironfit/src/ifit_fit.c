@@ -349,6 +349,44 @@ IFIT_NOINLINE float ifit_noise_bound(ifit_centred *cd) {
 }
 #endif
 
+#if IFIT_ENG_ELLIPSOID_GATE
+ifit_status ifit_ellipsoid_step(const ifit_moments *m, ifit_ell_stage *s, uint8_t step,
+                                ifit_result *out) {
+  ifit_centred *cd = &s->cd;
+  ifit_status st = IFIT_OK;
+  if (step == 0) {
+    if (m->refused || m->n < 2u * params(IFIT_MODEL_FULL)) {
+      return IFIT_E_TOO_FEW;
+    }
+    ifit_mom_centre(m, cd);  /* raw moments: noise_var 0 */
+    st = shape(cd, 3);
+    if (st == IFIT_OK) {
+      s->w.mu = cd->mu;
+      s->w.k = scale_exponent(squares(cd->mu, 3));
+      st = ifit_reduce(&s->w, IFIT_MODEL_FULL, &s->r);
+    }
+  } else if (step == 1) {
+    st = ifit_solve_branch(&s->r, IFIT_MODEL_FULL, IFIT_BRANCH_FROBENIUS, &s->work,
+                           &s->v1_norm2);
+    if (st == IFIT_OK && !ifit_quadric_frobenius_stands(s->work.quad.v, 1)) {
+      st = IFIT_E_NOT_ELLIPSOID;
+    }
+  } else {
+    float scale;
+    st = ifit_quadric_eig(s->work.quad.v, 3, &s->work.quad);
+    if (st == IFIT_OK) {
+      st = ifit_quadric_calibrate(&s->work.quad, cd->c, s->w.k, out, &scale);
+    }
+    if (st == IFIT_OK) {
+      const float unexplained = 1.0f - s->r.delta * s->v1_norm2;
+      out->residual_rms = ldexpf(sqrtf(ifit_max(0.0f, unexplained)) / scale, -1);
+    }
+    out->status = st;
+  }
+  return st;
+}
+#endif
+
 /* The lent scratch holds the centred moments (ifit_fit_work). */
 typedef char ifit_work_fits[sizeof(ifit_centred) <= IFIT_FIT_WORK_BYTES ? 1 : -1];
 

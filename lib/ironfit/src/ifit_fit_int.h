@@ -134,6 +134,28 @@ uint8_t     ifit_quadric_frobenius_stands(const float v[IFIT_NV], uint8_t any_el
 ifit_status ifit_quadric_calibrate(const ifit_quadric *q, const int16_t c[3], int8_t k,
                                    ifit_result *out, float *s);
 
+#if IFIT_ENG_ELLIPSOID_GATE
+/* The ellipsoid anchor's estimate in three steps (ifit_engine.c), each
+ * under 0.45 M AVR cycles: the full model's plain fit with auto's branch
+ * rule, Frobenius only (no Li-Griffiths fallback: the anchor keeps its
+ * last estimate instead). */
+typedef struct {
+  ifit_centred cd;
+  ifit_wmom w;       /* w.mu is cd.mu */
+  ifit_reduced r;
+  ifit_branch_work work;
+  float v1_norm2;
+} ifit_ell_stage;
+
+/* Step 0: the centring, the shape check and the factored scatter matrix;
+ * step 1: the Frobenius branch's eigen-solve (IFIT_E_NOT_ELLIPSOID if its
+ * quadric is none); step 2: the quadric's eigen-decomposition and the
+ * calibration into out (status, a_inv, b, field, residual_rms; the rest
+ * undefined). IFIT_OK: go on to the next step. */
+ifit_status ifit_ellipsoid_step(const ifit_moments *m, ifit_ell_stage *s, uint8_t step,
+                                ifit_result *out);
+#endif
+
 #ifdef __cplusplus
 }
 #endif

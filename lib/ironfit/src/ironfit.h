@@ -139,6 +139,20 @@ ifit_status ifit_fit(const ifit_moments *m, ifit_model model, ifit_result *out);
 #endif
 #endif
 
+/* Build option: IFIT_ENG_ELLIPSOID_GATE 1 adds the outlier gate's
+ * ellipsoid anchor (ifit_engine.h, "Outlier gate"; docs/MODELS.md): 57
+ * bytes of anchor and IFIT_ELL_STAGE_FLOATS floats of staged estimate in
+ * each engine, more RAM than the Uno has. By default on with IFIT_ALS on
+ * the AVRs that have it by default (the Mega's); the host's
+ * libironfit_als.so, which models the Mega, is built with it. */
+#ifndef IFIT_ENG_ELLIPSOID_GATE
+#if IFIT_ALS && defined(__AVR_HAVE_ELPM__)
+#define IFIT_ENG_ELLIPSOID_GATE 1
+#else
+#define IFIT_ENG_ELLIPSOID_GATE 0
+#endif
+#endif
+
 /* ifit_fit with caller-lent scratch: `work` (IFIT_FIT_WORK_BYTES bytes,
  * float-aligned, overlapping neither *m nor *out) holds the solve's largest
  * temporary (the centred float moments) instead of the stack, for callers
