@@ -326,9 +326,12 @@ static IFIT_NOINLINE void ellipsoid_step(ifit_engine *e) {
   }
   ifit_result r;
   e->ell_step = 0;
-  if (ifit_ellipsoid_step(&e->mom, (ifit_ell_stage *)(void *)&e->ell_stage, step, &r) ==
-      IFIT_OK) {
-    if (step == 2u) {
+  IFIT_MARK_BEGIN(IFIT_MARK_ELLIPSOID + step);  /* 0x07 + step: one section per step */
+  const ifit_status st = ifit_ellipsoid_step(&e->mom, (ifit_ell_stage *)(void *)&e->ell_stage,
+                                             step, &r);
+  IFIT_MARK_END(IFIT_MARK_ELLIPSOID + step);
+  if (st == IFIT_OK) {
+    if (step == IFIT_ELL_STEPS - 1u) {
       ellipsoid_anchor(e, &r);
     } else {
       e->ell_step = (uint8_t)(step + 1u);

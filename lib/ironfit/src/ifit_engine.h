@@ -168,7 +168,7 @@ const char *ifit_engine_hint_name(uint8_t hint);
 #define IFIT_ENG_WARM_UP_N (2u * IFIT_ENG_ESTIMATE_EVERY)
 
 /* The ellipsoid anchor's estimate (IFIT_ENG_ELLIPSOID_GATE, ironfit.h) is
- * split into three steps (ifit_fit_int.h, ifit_ellipsoid_step), none a
+ * split into four steps (ifit_fit_int.h, ifit_ellipsoid_step), none a
  * longer stall than the sphere estimate itself, IFIT_ENG_ELL_SPACING taken
  * samples apart, its state kept in between in ell_stage. */
 #define IFIT_ELL_STAGE_FLOATS 144

@@ -366,8 +366,10 @@ ifit_status ifit_ellipsoid_step(const ifit_moments *m, ifit_ell_stage *s, uint8_
       st = ifit_reduce(&s->w, IFIT_MODEL_FULL, &s->r);
     }
   } else if (step == 1) {
-    st = ifit_solve_branch(&s->r, IFIT_MODEL_FULL, IFIT_BRANCH_FROBENIUS, &s->work,
-                           &s->v1_norm2);
+    st = ifit_branch_shift(&s->r, IFIT_MODEL_FULL, IFIT_BRANCH_FROBENIUS, &s->work, &s->bound);
+  } else if (step == 2) {
+    st = ifit_branch_vector(&s->r, IFIT_MODEL_FULL, IFIT_BRANCH_FROBENIUS, &s->work, s->bound,
+                            &s->v1_norm2);
     if (st == IFIT_OK && !ifit_quadric_frobenius_stands(s->work.quad.v, 1)) {
       st = IFIT_E_NOT_ELLIPSOID;
     }

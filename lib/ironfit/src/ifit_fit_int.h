@@ -135,23 +135,32 @@ ifit_status ifit_quadric_calibrate(const ifit_quadric *q, const int16_t c[3], in
                                    ifit_result *out, float *s);
 
 #if IFIT_ENG_ELLIPSOID_GATE
-/* The ellipsoid anchor's estimate in three steps (ifit_engine.c), each
- * under 0.45 M AVR cycles: the full model's plain fit with auto's branch
- * rule, Frobenius only (no Li-Griffiths fallback: the anchor keeps its
- * last estimate instead). */
+/* ifit_solve_branch in two halves (for the staged estimate below): the
+ * shift of the inverse iteration (Jacobi on K), then the eigenvector and
+ * the quadric. */
+ifit_status ifit_branch_shift(const ifit_reduced *r, ifit_model model, uint8_t branch,
+                              ifit_branch_work *work, float *bound);
+ifit_status ifit_branch_vector(const ifit_reduced *r, ifit_model model, uint8_t branch,
+                               ifit_branch_work *work, float bound, float *v1_norm2);
+
+/* The ellipsoid anchor's estimate in IFIT_ELL_STEPS steps (ifit_engine.c),
+ * each under 0.4 M AVR cycles: the full model's plain fit with auto's
+ * branch rule, Frobenius only (no Li-Griffiths fallback: the anchor keeps
+ * its last estimate instead). */
+#define IFIT_ELL_STEPS 4
 typedef struct {
   ifit_centred cd;
   ifit_wmom w;       /* w.mu is cd.mu */
   ifit_reduced r;
   ifit_branch_work work;
-  float v1_norm2;
+  float bound, v1_norm2;
 } ifit_ell_stage;
 
 /* Step 0: the centring, the shape check and the factored scatter matrix;
- * step 1: the Frobenius branch's eigen-solve (IFIT_E_NOT_ELLIPSOID if its
- * quadric is none); step 2: the quadric's eigen-decomposition and the
- * calibration into out (status, a_inv, b, field, residual_rms; the rest
- * undefined). IFIT_OK: go on to the next step. */
+ * 1: the Frobenius branch's shift; 2: its eigenvector and quadric
+ * (IFIT_E_NOT_ELLIPSOID if that is none); 3: the quadric's eigen-
+ * decomposition and the calibration into out (status, a_inv, b, field,
+ * residual_rms; the rest undefined). IFIT_OK: go on to the next step. */
 ifit_status ifit_ellipsoid_step(const ifit_moments *m, ifit_ell_stage *s, uint8_t step,
                                 ifit_result *out);
 #endif

@@ -42,6 +42,13 @@ const char *ifit_flash_nth(const char *list, uint8_t k);
 #define IFIT_NOINLINE
 #endif
 
+/* Inlines a part of a function that a second caller also wants alone. */
+#if defined(__GNUC__)
+#define IFIT_ALWAYS_INLINE inline __attribute__((always_inline))
+#else
+#define IFIT_ALWAYS_INLINE inline
+#endif
+
 /* Placement on AVR: a call reaches 4 KB with a 2-byte rcall (-mrelax),
  * beyond that it is a 4-byte call. The linker puts named .text.* sections
  * after the rest of the code and just before libgcc and libm, so the

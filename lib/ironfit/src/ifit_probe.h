@@ -22,5 +22,7 @@
 #define IFIT_MARK_ESTIMATE 0x04  /* the engine's running estimate while collecting */
 #define IFIT_MARK_LINE     0x05  /* one command line, from its '\n' to its final reply */
 #define IFIT_MARK_POLL     0x06  /* one sensor poll in the sketch */
+#define IFIT_MARK_ELLIPSOID 0x07  /* 0x07 + k: step k of the ellipsoid anchor's estimate (the
+                                     Mega; 0x07..0x0A) */
 
 #endif /* IFIT_PROBE_H */

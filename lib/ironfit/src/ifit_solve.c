@@ -257,19 +257,20 @@ IFIT_NEAR_FP static void build_k(const ifit_reduced *r, const int8_t *c, float *
  * order: in K's upper part, clear of v. */
 #define X_OF(work) ((work)->solve.k + IFIT_NV + 1)
 
-/* Out of line: see solve_quadric in ifit_fit.c (flash). */
-IFIT_NEAR_FP IFIT_NOINLINE ifit_status ifit_solve_branch(const ifit_reduced *r, ifit_model model,
-                                            uint8_t branch, ifit_branch_work *work,
-                                            float *v1_norm2) {
-  const uint8_t p = r->p, q = r->q, n = r->n;
-  float *k = work->solve.k, *w = work->solve.w;
-  const int8_t *c = C_TABLE[branch == IFIT_BRANCH_FROBENIUS ? model + 2 : model - 1];
+/* A branch's constraint: its row of C_TABLE. */
+static const int8_t *branch_c(ifit_model model, uint8_t branch) {
+  return C_TABLE[branch == IFIT_BRANCH_FROBENIUS ? model + 2 : model - 1];
+}
+
+/* A branch's first half, the shift for its inverse iteration into *bound:
+ * k holds -K. Jacobi sweeps until the largest eigenvalue of K is known to
+ * 2^-10 of the norm (K has one eigenvalue far above the rest for data on
+ * an ellipsoid: one or two sweeps); the shift lies just above it by
+ * Weyl's bound (diagonal + off-diagonal norm). */
+static IFIT_ALWAYS_INLINE ifit_status branch_shift(const ifit_reduced *r, const int8_t *c,
+                                                   float *k, float *bound) {
+  const uint8_t p = r->p;
   build_k(r, c, k);
-  /* k holds -K. Jacobi sweeps until the largest eigenvalue of K is known
-   * to 2^-10 of the norm (K has one eigenvalue far above the rest for data
-   * on an ellipsoid: one or two sweeps), then its eigenvector by inverse
-   * iteration, shifted just above it by Weyl's bound (diagonal +
-   * off-diagonal norm). */
   const float norm = sqrtf(ifit_sym_norm2(k, p, 0));
   if (!ifit_jacobi(k, NULL, p, IFIT_K_LOCATE)) {
     return IFIT_E_NUMERIC;
@@ -282,7 +283,17 @@ IFIT_NEAR_FP IFIT_NOINLINE ifit_status ifit_solve_branch(const ifit_reduced *r, 
   if (!ifit_positive(mu)) {
     return IFIT_E_NUMERIC;  /* Sylvester: C has a positive eigenvalue, so K must */
   }
-  const float bound = mu + sqrtf(ifit_sym_norm2(k, p, 1)) + ldexpf(norm, -16);
+  *bound = mu + sqrtf(ifit_sym_norm2(k, p, 1)) + ldexpf(norm, -16);
+  return IFIT_OK;
+}
+
+/* Its second half: the eigenvector by inverse iteration shifted to bound,
+ * mapped back to the quadric. */
+static IFIT_ALWAYS_INLINE ifit_status branch_vector(const ifit_reduced *r, const int8_t *c,
+                                                    ifit_branch_work *work, float bound,
+                                                    float *v1_norm2) {
+  const uint8_t p = r->p, q = r->q, n = r->n;
+  float *k = work->solve.k, *w = work->solve.w;
   /* -K again for the inverse iteration: rebuilding it costs less stack than
    * keeping a copy through Jacobi. */
   build_k(r, c, k);
@@ -309,6 +320,31 @@ IFIT_NEAR_FP IFIT_NOINLINE ifit_status ifit_solve_branch(const ifit_reduced *r, 
   }
   return IFIT_OK;
 }
+
+/* Out of line: see solve_quadric in ifit_fit.c (flash). */
+IFIT_NEAR_FP IFIT_NOINLINE ifit_status ifit_solve_branch(const ifit_reduced *r, ifit_model model,
+                                            uint8_t branch, ifit_branch_work *work,
+                                            float *v1_norm2) {
+  const int8_t *c = branch_c(model, branch);
+  float bound;
+  const ifit_status st = branch_shift(r, c, work->solve.k, &bound);
+  if (st != IFIT_OK) {
+    return st;
+  }
+  return branch_vector(r, c, work, bound, v1_norm2);
+}
+
+#if IFIT_ENG_ELLIPSOID_GATE
+ifit_status ifit_branch_shift(const ifit_reduced *r, ifit_model model, uint8_t branch,
+                              ifit_branch_work *work, float *bound) {
+  return branch_shift(r, branch_c(model, branch), work->solve.k, bound);
+}
+
+ifit_status ifit_branch_vector(const ifit_reduced *r, ifit_model model, uint8_t branch,
+                               ifit_branch_work *work, float bound, float *v1_norm2) {
+  return branch_vector(r, branch_c(model, branch), work, bound, v1_norm2);
+}
+#endif
 
 /* Inverse iterations for the weak direction: the eigenvalue converges as
  * (lambda2 / lambda3)^i; on partial coverage, where the answer matters,
