@@ -75,7 +75,7 @@ BASELINE = Factors(coverage="sphere", noise=0.005, ratio="1.5", hard_iron=2000.0
 # The combinations that matter, beyond one factor at a time: partial coverage
 # and the elongated soft iron under every noise, whether more samples cure
 # noise or outliers (a variance falls with n, a bias does not), outliers with partial coverage,
-# elongation with partial coverage and with the largest hard iron.
+# elongation with partial coverage and with the largest hard iron, outliers with elongation.
 COMBINATIONS: tuple[dict[str, object], ...] = (
     *({"coverage": c, "noise": s} for c in ("hemisphere", "band") for s in (0.001, 0.01, 0.03)),
     {"coverage": "yaw", "noise": 0.001},
@@ -91,6 +91,11 @@ COMBINATIONS: tuple[dict[str, object], ...] = (
     {"coverage": "hemisphere", "ratio": "3"},
     {"coverage": "band", "ratio": "3"},
     {"hard_iron": 20000.0, "ratio": "3"},
+    # spikes where a sphere band about the data cannot keep them out: an
+    # elongated ellipsoid, and partial coverage (docs/MODELS.md, "Outlier gate")
+    {"ratio": "3", "outliers": 0.01},
+    {"coverage": "hemisphere", "ratio": "3", "outliers": 0.01},
+    {"coverage": "band", "outliers": 0.01, "n": 20000},
 )
 
 # A level yaw-only recording cannot observe the 3-D truth (the samples lie in

@@ -384,6 +384,7 @@ README_CASES = {  # the README's row labels -> suite case names
     "+-30 deg band": "band",
     "1 % outlier spikes": "out1%",
     "1 % spikes, hemisphere": "hemi+out1%",
+    "1 % spikes, axis ratio 3": "ratio3+out1%",
 }
 README_METHODS = ("ironfit-auto", "ironfit-als-auto", "lg-tutorial", "eig10", "minmax", "ml-lm")
 
