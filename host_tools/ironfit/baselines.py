@@ -125,7 +125,8 @@ def _board_collection(
         return Failure(Status.OVERFLOW.wire_name)  # the board's sums refuse the rest
     run = core.engine_collect(m, model, als=als)  # int16 range and integers checked here
     if run.result.status == Status.OK:
-        refusal = prediction.board_refusal(run.result.coverage, run.result.error_deg, als)
+        refusal = prediction.board_refusal(run.result.coverage, run.result.error_deg, als,
+                                           len(run.gated))
         if refusal is not None:
             return Failure(refusal)
     return run

@@ -175,15 +175,19 @@ def _error_deg(
 # IFIT_DEV_ERR_PARTIAL_DEG: with ALS, a coverage below BOARD_COVERAGE_MIN passes below it
 BOARD_ERROR_PARTIAL_DEG = 0.3125
 BOARD_ERROR_MAX_DEG = 3.0  # IFIT_DEV_ERR_MAX_DEG: refused at or above, any coverage
+# IFIT_DEV_PARTIAL_GATED_MAX: with ALS, partial coverage only if the gate kept at most this
+# many samples out
+BOARD_PARTIAL_GATED_MAX = 4
 
 
-def board_refusal(coverage: float, error_deg: float, als: bool) -> str | None:
+def board_refusal(coverage: float, error_deg: float, als: bool, gated: int = 0) -> str | None:
     """Why the board refuses a good fit of a sensor collection (docs/MODELS.md, "When the
     board refuses"): "coverage", "uncertain", or None when it takes it. Without ALS a
     coverage below BOARD_COVERAGE_MIN is never enough (the plain fit's noise bias, which the
-    prediction leaves out, grows as coverage shrinks)."""
+    prediction leaves out, grows as coverage shrinks); with ALS it is not after its outlier
+    gate kept more than BOARD_PARTIAL_GATED_MAX samples (`gated`) out."""
     partial = coverage < BOARD_COVERAGE_MIN
     limit = BOARD_ERROR_PARTIAL_DEG if partial else BOARD_ERROR_MAX_DEG
-    if (partial and not als) or not error_deg < limit:
+    if (partial and (not als or gated > BOARD_PARTIAL_GATED_MAX)) or not error_deg < limit:
         return "coverage" if partial else "uncertain"
     return None

@@ -170,6 +170,20 @@ def test_a_partial_sweep_at_low_noise_is_used_where_the_bias_is_removed(board, c
 
 
 @each_firmware
+def test_a_partial_sweep_with_spikes_is_refused_everywhere(board, cli, tmp_path):
+    """The same sweep with 2 % spikes: the gate keeps most out, but the few that land inside
+    its band fall where a third of the sphere fixes the fit least, so with ALS too the
+    board refuses partial coverage once its gate kept more than BOARD_PARTIAL_GATED_MAX
+    samples out (docs/MODELS.md, "When the board refuses"), and says which way to turn."""
+    rec = synthetic(tmp_path, n=900, seed=3, noise=0.001, coverage="band", outliers=0.02)
+    run = cli("calibrate", "--port", f"sim:{rec.path}", "--samples", "600", "--json",
+              env=cli_env(board))
+    assert run.code == 1, run.out + run.err
+    d = run.json()
+    assert d["status"] == "invalid_cal" and "turn the board" in d["message"], d
+
+
+@each_firmware
 def test_a_fit_predicted_three_degrees_off_is_refused(board, cli, tmp_path):
     """The whole sphere, but 20 % noise on 150 samples fitted with `full`: every firmware
     refuses the fit (`invalid_cal uncertain`) and keeps the calibration it had. (`auto`

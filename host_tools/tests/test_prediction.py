@@ -97,20 +97,25 @@ def test_the_boards_rule_is_the_headers():
     assert limit("IFIT_DEV_COV_MIN") == BOARD_COVERAGE_MIN
     assert limit("IFIT_DEV_ERR_PARTIAL_DEG") == prediction.BOARD_ERROR_PARTIAL_DEG
     assert limit("IFIT_DEV_ERR_MAX_DEG") == prediction.BOARD_ERROR_MAX_DEG
+    gated = re.search(r"#define IFIT_DEV_PARTIAL_GATED_MAX (\d+)u", header)
+    assert gated and int(gated.group(1)) == prediction.BOARD_PARTIAL_GATED_MAX
 
 
 @pytest.mark.parametrize(
-    ("coverage", "error_deg", "als_on", "refusal"),
+    ("coverage", "error_deg", "als_on", "gated", "refusal"),
     [
-        (0.9, 0.1, False, None),
-        (0.9, 2.99, True, None),
-        (0.9, 3.0, False, "uncertain"),
-        (0.9, float("nan"), True, "uncertain"),
-        (0.4, 0.1, False, "coverage"),  # no ALS: partial coverage is never enough
-        (0.4, 0.3, True, None),  # ALS: the data fix it
-        (0.4, 0.3125, True, "coverage"),
-        (0.4, 5.0, True, "coverage"),  # the turn comes first
+        (0.9, 0.1, False, 0, None),
+        (0.9, 2.99, True, 0, None),
+        (0.9, 3.0, False, 0, "uncertain"),
+        (0.9, float("nan"), True, 0, "uncertain"),
+        (0.4, 0.1, False, 0, "coverage"),  # no ALS: partial coverage is never enough
+        (0.4, 0.3, True, 0, None),  # ALS: the data fix it
+        (0.4, 0.3, True, 4, None),
+        (0.4, 0.3, True, 5, "coverage"),  # ... but not after spikes
+        (0.9, 0.3, True, 500, None),  # (on the whole sphere the gate's count does not matter)
+        (0.4, 0.3125, True, 0, "coverage"),
+        (0.4, 5.0, True, 0, "coverage"),  # the turn comes first
     ],
 )
-def test_the_boards_rule(coverage, error_deg, als_on, refusal):
-    assert prediction.board_refusal(coverage, error_deg, als_on) == refusal
+def test_the_boards_rule(coverage, error_deg, als_on, gated, refusal):
+    assert prediction.board_refusal(coverage, error_deg, als_on, gated) == refusal

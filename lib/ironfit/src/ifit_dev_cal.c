@@ -176,11 +176,12 @@ static uint16_t float_high(const float *x) {
  * IFIT_REC_E_UNCERTAIN. Both numbers are >= 0 (validated, and a square
  * root), so their bits order as they do; a NaN error lies above all
  * (limits: ifit_device.h, whose tests check their bits). */
-static IFIT_NOINLINE uint8_t distrust(const ifit_result *res) {
+static IFIT_NOINLINE uint8_t distrust(const ifit_result *res, uint16_t gated) {
   const uint8_t partial = float_high(&res->coverage) < IFIT_DEV_COV_MIN_HIGH;
   /* without IFIT_ALS partial coverage is never enough: the uncorrected
-   * fit's noise bias, which the prediction leaves out, grows as it shrinks */
-  if (!(partial && !IFIT_ALS) &&
+   * fit's noise bias, which the prediction leaves out, grows as it shrinks;
+   * with it, not after spikes (IFIT_DEV_PARTIAL_GATED_MAX) */
+  if (!(partial && (!IFIT_ALS || gated > IFIT_DEV_PARTIAL_GATED_MAX)) &&
       float_high(&res->error_deg) < (partial ? IFIT_DEV_ERR_PARTIAL_HIGH : IFIT_DEV_ERR_MAX_HIGH)) {
     return IFIT_REC_OK;
   }
@@ -209,7 +210,7 @@ static IFIT_NOINLINE void finish(ifit_device *dev, const ifit_result *res, uint8
   if (x.good && !x.host) {
     x.why = ifit_rec_validate(&x.rec);
     if (x.why == IFIT_REC_OK) {
-      x.why = distrust(res);
+      x.why = distrust(res, dev->eng.gated);
     }
     if (x.why == IFIT_REC_E_COVERAGE) {
       /* with the way to turn */

@@ -59,6 +59,12 @@ extern "C" {
  * board refuses"). */
 #define IFIT_DEV_ERR_PARTIAL_DEG 0.3125f
 #define IFIT_DEV_ERR_MAX_DEG 3.0f
+/* ... and only from a collection whose outlier gate kept at most this many
+ * samples out: on partial coverage the few spikes that still land inside
+ * the band fall where the data fix the fit least, and moved it degrees
+ * while its prediction said a fifth of one (docs/MODELS.md, "When the
+ * board refuses"). */
+#define IFIT_DEV_PARTIAL_GATED_MAX 4u
 /* The top 16 of the three's IEEE-754 bits (the low 16 are zero) */
 #define IFIT_DEV_COV_MIN_HIGH 0x3F00u
 #define IFIT_DEV_ERR_PARTIAL_HIGH 0x3EA0u
