@@ -320,8 +320,8 @@ static IFIT_NOINLINE void ellipsoid_step(ifit_engine *e) {
       (step == 0u &&
        !((n < IFIT_ENG_ELLIPSOID_DENSE_N ||
           n % IFIT_ENG_ELLIPSOID_EVERY == IFIT_ENG_ELL_SPACING) &&
-         e->warming == 0u && gating(e) && e->anchor_model == IFIT_MODEL_SPHERE &&
-         e->model != IFIT_MODEL_PLANAR))) {
+         e->warming == 0u && e->model != IFIT_MODEL_PLANAR &&
+         gating(e)))) {  /* gating a 3-D collection: against a sphere anchor */
     return;
   }
   ifit_result r;
@@ -374,9 +374,9 @@ IFIT_AFTER_FP IFIT_NO_SHRINK_WRAP ifit_eng_status ifit_engine_add(ifit_engine *e
     h[i] = (int32_t)v[i] - e->anchor_c[i];
   }
 #if IFIT_ENG_ELLIPSOID_GATE
-  /* against a sphere anchor v is the raw sample */
-  const uint8_t gate_ell = e->ell_hi2 != 0.0f && e->anchor_model == IFIT_MODEL_SPHERE;
-  if (gating(e) && (gate_ell ? ellipsoid_outlier(e, v) : outlier(e, h))) {
+  /* an ellipsoid anchor exists only in a 3-D collection, whose gating is
+   * against a sphere anchor: v is the raw sample */
+  if (gating(e) && (e->ell_hi2 != 0.0f ? ellipsoid_outlier(e, v) : outlier(e, h))) {
 #else
   if (gating(e) && outlier(e, h)) {
 #endif
