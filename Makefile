@@ -20,6 +20,7 @@ include mk/avr.mk
 -include mk/demo.mk
 -include mk/accuracy.mk
 -include mk/heading.mk
+-include mk/stress.mk
 
 .PHONY: help test bench clean
 help:
