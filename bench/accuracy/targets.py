@@ -28,7 +28,8 @@ ML = "ml-lm"
 NOT_WORSE_TOL = 0.05
 ML_FACTOR = {"sphere": 1.2, "hemisphere": 2.0, "band": 2.0}
 REFUSAL_ALLOWED = ("hemisphere", "band")
-REFUSAL_REASONS = {"coverage", "uncertain"}  # the board's (ironfit.prediction.board_refusal)
+# the board's (ironfit.prediction.board_refusal, and the record's field check)
+REFUSAL_REASONS = {"coverage", "uncertain", "field"}
 GOOD_DEG = 1.0  # a method "does well" with a median worst-direction error below this
 
 

@@ -118,7 +118,7 @@ def _board_collection(
 ) -> core.EngineRun | Failure:
     """The board's sensor collection of `samples`: the engine run, or the board's refusal
     (`overflow` past its sums; `coverage` or `uncertain` as the board refuses,
-    prediction.board_refusal);
+    prediction.board_refusal; `field` outside the record's plausible range);
     `als`: with the IFIT_ALS build of the core."""
     m = checked_samples(samples)
     if len(m) > MAX_N_BOARD:
@@ -127,9 +127,21 @@ def _board_collection(
     if run.result.status == Status.OK:
         refusal = prediction.board_refusal(run.result.coverage, run.result.error_deg, als,
                                            len(run.gated))
+        if refusal is None and not _field_plausible(run.result.field):
+            refusal = "field"
         if refusal is not None:
             return Failure(refusal)
     return run
+
+
+# The record's check 5 (docs/RECORD.md), which the board applies before it uses a fit:
+# the field in mgauss at the recording's +-2 gauss (the suite's 6,000 counts: 480 mgauss).
+RECORD_FIELD_MGAUSS = (100.0, 1000.0)
+
+
+def _field_plausible(field_counts: float) -> bool:
+    low, high = RECORD_FIELD_MGAUSS
+    return low <= field_counts * MGAUSS_PER_COUNT <= high
 
 
 def ironfit_core(samples: np.ndarray, model: str, als: bool = False) -> Outcome:

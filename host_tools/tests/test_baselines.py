@@ -158,6 +158,14 @@ def test_ironfit_rows_take_what_the_board_takes(core_lib):
     assert baselines.ironfit_core(too_many, "full") == baselines.Failure("overflow")
 
 
+def test_ironfit_rows_refuse_an_implausible_field_as_the_record_does(core_lib):
+    """The record's check 5 (docs/RECORD.md): 100 to 1,000 mgauss at +-2 gauss."""
+    strong = synth.generate(synth.SynthOptions(n=1200, seed=3, field=14000.0))  # 1,120 mgauss
+    assert baselines.ironfit_core(strong.mag, "auto") == baselines.Failure("field")
+    earth = synth.generate(synth.SynthOptions(n=1200, seed=3, field=11000.0))  # 880 mgauss
+    assert isinstance(baselines.ironfit_core(earth.mag, "auto"), baselines.Calibration)
+
+
 def test_unknown_method_names_the_known_ones():
     with pytest.raises(ValueError, match="ml-lm"):
         baselines.method("nope")
