@@ -126,7 +126,7 @@ def _board_collection(
     run = core.engine_collect(m, model, als=als)  # int16 range and integers checked here
     if run.result.status == Status.OK:
         refusal = prediction.board_refusal(run.result.coverage, run.result.error_deg, als,
-                                           len(run.gated))
+                                           len(run.gated), bool(run.result.noise_rejected))
         if refusal is None and not _field_plausible(run.result.field):
             refusal = "field"
         if refusal is not None:

@@ -180,14 +180,17 @@ BOARD_ERROR_MAX_DEG = 3.0  # IFIT_DEV_ERR_MAX_DEG: refused at or above, any cove
 BOARD_PARTIAL_GATED_MAX = 4
 
 
-def board_refusal(coverage: float, error_deg: float, als: bool, gated: int = 0) -> str | None:
+def board_refusal(coverage: float, error_deg: float, als: bool, gated: int = 0,
+                  noise_rejected: bool = False) -> str | None:
     """Why the board refuses a good fit of a sensor collection (docs/MODELS.md, "When the
     board refuses"): "coverage", "uncertain", or None when it takes it. Without ALS a
     coverage below BOARD_COVERAGE_MIN is never enough (the plain fit's noise bias, which the
     prediction leaves out, grows as coverage shrinks); with ALS it is not after its outlier
-    gate kept more than BOARD_PARTIAL_GATED_MAX samples (`gated`) out."""
+    gate kept more than BOARD_PARTIAL_GATED_MAX samples (`gated`) out, nor when ALS rejected
+    its own noise estimate as implausible (`noise_rejected`: the fit is then uncorrected)."""
     partial = coverage < BOARD_COVERAGE_MIN
     limit = BOARD_ERROR_PARTIAL_DEG if partial else BOARD_ERROR_MAX_DEG
-    if (partial and (not als or gated > BOARD_PARTIAL_GATED_MAX)) or not error_deg < limit:
+    plain = not als or noise_rejected
+    if (partial and (plain or gated > BOARD_PARTIAL_GATED_MAX)) or not error_deg < limit:
         return "coverage" if partial else "uncertain"
     return None

@@ -184,6 +184,23 @@ def test_a_partial_sweep_with_spikes_is_refused_everywhere(board, cli, tmp_path)
 
 
 @each_firmware
+def test_a_partial_sweep_too_noisy_to_correct_is_refused_everywhere(board, cli, tmp_path):
+    """The board tilted at most 30 degrees at 3 % noise, 4,500 samples: on a band the
+    samples lie close to their mean, so ALS takes 3 % of the field for more than sensor
+    noise and rejects its own estimate (`noise_rejected`). The fit is then the uncorrected
+    one, a sphere 28 degrees off whose prediction (0.30 degrees) would pass the partial
+    rule; like the firmware without ALS, every image refuses it and says which way to turn
+    (docs/MODELS.md, "When the board refuses")."""
+    rec = synthetic(tmp_path, n=4600, seed=1, noise=0.03, coverage="band",
+                    axes=(1.5, 1.5**0.5, 1.0))
+    run = cli("calibrate", "--port", f"sim:{rec.path}", "--samples", "4500", "--json",
+              env=cli_env(board))
+    assert run.code == 1, run.out + run.err
+    d = run.json()
+    assert d["status"] == "invalid_cal" and "turn the board" in d["message"], d
+
+
+@each_firmware
 def test_a_fit_predicted_three_degrees_off_is_refused(board, cli, tmp_path):
     """The whole sphere, but 20 % noise on 150 samples fitted with `full`: every firmware
     refuses the fit (`invalid_cal uncertain`) and keeps the calibration it had. (`auto`

@@ -102,20 +102,22 @@ def test_the_boards_rule_is_the_headers():
 
 
 @pytest.mark.parametrize(
-    ("coverage", "error_deg", "als_on", "gated", "refusal"),
+    ("coverage", "error_deg", "als_on", "gated", "rejected", "refusal"),
     [
-        (0.9, 0.1, False, 0, None),
-        (0.9, 2.99, True, 0, None),
-        (0.9, 3.0, False, 0, "uncertain"),
-        (0.9, float("nan"), True, 0, "uncertain"),
-        (0.4, 0.1, False, 0, "coverage"),  # no ALS: partial coverage is never enough
-        (0.4, 0.3, True, 0, None),  # ALS: the data fix it
-        (0.4, 0.3, True, 4, None),
-        (0.4, 0.3, True, 5, "coverage"),  # ... but not after spikes
-        (0.9, 0.3, True, 500, None),  # (on the whole sphere the gate's count does not matter)
-        (0.4, 0.3125, True, 0, "coverage"),
-        (0.4, 5.0, True, 0, "coverage"),  # the turn comes first
+        (0.9, 0.1, False, 0, False, None),
+        (0.9, 2.99, True, 0, False, None),
+        (0.9, 3.0, False, 0, False, "uncertain"),
+        (0.9, float("nan"), True, 0, False, "uncertain"),
+        (0.4, 0.1, False, 0, False, "coverage"),  # no ALS: partial coverage is never enough
+        (0.4, 0.3, True, 0, False, None),  # ALS: the data fix it
+        (0.4, 0.3, True, 4, False, None),
+        (0.4, 0.3, True, 5, False, "coverage"),  # ... but not after spikes
+        (0.4, 0.3, True, 0, True, "coverage"),  # ... nor uncorrected (estimate rejected)
+        (0.9, 0.3, True, 0, True, None),  # (on the whole sphere that does not matter)
+        (0.9, 0.3, True, 500, False, None),  # (nor does the gate's count)
+        (0.4, 0.3125, True, 0, False, "coverage"),
+        (0.4, 5.0, True, 0, False, "coverage"),  # the turn comes first
     ],
 )
-def test_the_boards_rule(coverage, error_deg, als_on, gated, refusal):
-    assert prediction.board_refusal(coverage, error_deg, als_on, gated) == refusal
+def test_the_boards_rule(coverage, error_deg, als_on, gated, rejected, refusal):
+    assert prediction.board_refusal(coverage, error_deg, als_on, gated, rejected) == refusal

@@ -59,6 +59,28 @@ TEST(AlsBound, NoiselessDataGiveTheRoundingNoise) {
   EXPECT_LT(est, 0.25f);
 }
 
+// A spread above 5% of the field is not believed to be sensor noise: the
+// bound says so (-1), and the fit is the uncorrected one and says so too
+// (noise_rejected, which makes the device refuse partial coverage).
+TEST(AlsBound, AnImplausibleSpreadIsRejectedAndSaid) {
+  synth::Rng rng(65);
+  const synth::Truth t = shape(rng, 3000);
+  const std::vector<synth::Sample> wild = synth::samples(t, 3000, 0.10, rng);
+  EXPECT_EQ(bound_of(wild), -1.0f);
+  const ifit_moments m = moments_of(wild);
+  ifit_result r, plain;
+  ASSERT_EQ(ifit_fit(&m, IFIT_MODEL_FULL, &r), IFIT_OK);
+  EXPECT_EQ(r.noise_rejected, 1);
+  // uncorrected: what the running estimate (never corrected) gives
+  ASSERT_EQ(ifit_fit_estimate(&m, IFIT_MODEL_FULL, &plain), IFIT_OK);
+  for (int i = 0; i < 3; i++) EXPECT_EQ(r.b[i], plain.b[i]) << i;
+  const ifit_moments calm = moments_of(synth::samples(t, 3000, 0.01, rng));
+  ASSERT_EQ(ifit_fit(&calm, IFIT_MODEL_AUTO, &r), IFIT_OK);
+  EXPECT_EQ(r.noise_rejected, 0);
+  ASSERT_EQ(ifit_fit_estimate(&calm, IFIT_MODEL_AUTO, &r), IFIT_OK);
+  EXPECT_EQ(r.noise_rejected, 0);  // the estimate makes no bound
+}
+
 // The corrected fit recovers the truth at 3% noise to its scatter (about
 // 1.5e-3 in A with 20,000 samples), where the plain fit is off by its
 // bias too (worst direction 4.8e-3 rad, the accuracy suite's median; the

@@ -72,9 +72,9 @@ void ifit_denoise(ifit_centred *cd, float s2);
 #if IFIT_ALS
 /* ALS's own noise estimate (input units^2, ifit_fit.c): the largest s2 for
  * which the full model's S(s2') is positive definite on all of [0, s2], 0
- * if even the raw S is not or s2 is implausibly large (over 0.05^2 of the
- * mean square distance from the centre). Leaves cd's moments corrected by
- * some s2'. */
+ * if even the raw S is not, -1 if s2 is implausibly large (over 0.05^2 of
+ * the mean square distance from the centre). Leaves cd's moments corrected
+ * by some s2'. */
 float ifit_noise_bound(ifit_centred *cd);
 #endif
 

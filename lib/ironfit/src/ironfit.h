@@ -107,7 +107,9 @@ typedef struct {
   uint8_t  reason;          /* IFIT_REASON_* */
   uint8_t  branch;          /* IFIT_BRANCH_* */
   uint16_t n;               /* samples used */
-  uint16_t reserved;
+  uint8_t  noise_rejected;  /* IFIT_ALS: 1 if its own noise estimate was implausible (the
+                               spread is more than sensor noise), so the fit is uncorrected */
+  uint8_t  reserved;
   float    a_inv[9];        /* row-major 3x3, 1 / input unit: h = A_inv (m - b) */
   float    b[3];            /* hard iron, input units */
   float    field;           /* field magnitude, input units */
