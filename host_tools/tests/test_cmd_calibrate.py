@@ -260,3 +260,13 @@ def test_on_a_terminal_enter_stops_and_it_asks_before_saving(tmp_path):
     assert "cal stop" in fake.commands and stored is not None
     assert out.startswith("ok: model full (frobenius, bic), solved on the board")
     assert "\x1b[K" in term.seen  # the line is cleared after each redraw
+
+
+def test_an_uncertain_refusal_says_its_cause():
+    """`invalid_cal uncertain` with the predicted error at the limit or above: collect more;
+    below it the board refused samples that scatter more than sensor noise (with the
+    noise-bias correction, docs/MODELS.md "When the board refuses"): say so."""
+    far = calibrate.uncertain_refusal(3.4)
+    assert "predicted error is 3.40 degrees" in far and "collect more" in far
+    noisy = calibrate.uncertain_refusal(0.7)
+    assert "scatter more than sensor noise" in noisy and "predicted" not in noisy

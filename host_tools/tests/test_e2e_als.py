@@ -10,6 +10,7 @@ end-to-end tests do (`make test-e2e`).
 from __future__ import annotations
 
 from contextlib import AbstractContextManager
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -27,7 +28,7 @@ from test_e2e_support import (
     synthetic,
 )
 
-from ironfit import als, metrics, prediction, reference, simulator
+from ironfit import als, metrics, prediction, reference, simulator, synth
 from ironfit.commands.verify import AGREEMENT
 from ironfit.coverage import BOARD_COVERAGE_MIN
 
@@ -198,6 +199,32 @@ def test_a_partial_sweep_too_noisy_to_correct_is_refused_everywhere(board, cli, 
     assert run.code == 1, run.out + run.err
     d = run.json()
     assert d["status"] == "invalid_cal" and "turn the board" in d["message"], d
+
+
+@each_firmware
+def test_a_field_that_changes_as_the_board_turns_is_refused_where_als_measures_noise(
+        board, cli, tmp_path):
+    """The whole sphere, but the field's strength swings by +-10 % as the board turns (a
+    motor or a moving magnet nearby): ALS finds more spread than sensor noise can make,
+    rejects its own estimate (`noise_rejected`), and with the correction no such fit is used:
+    `invalid_cal uncertain` though the predicted error (0.7 degrees) is below 3 (the fit
+    would be 1.0 to 1.3 degrees off), with advice on the cause. The Uno's default image
+    measures no noise and answers (docs/MODELS.md, "When the board refuses")."""
+    clean = synthetic(tmp_path, n=1600, seed=12).data
+    t = clean.truth
+    gain = 1.0 + 0.1 * np.sin(2.0 * np.pi * np.arange(clean.mag.shape[0]) / 250.0)
+    swinging = replace(clean, mag=np.rint(t.b + (clean.mag - t.b) * gain[:, None]).astype(np.int64))
+    path = tmp_path / "swinging.csv"
+    synth.write(swinging, path)
+    run = cli("calibrate", "--port", f"sim:{path}", "--samples", "1200", "--json",
+              env=cli_env(board))
+    d = run.json()
+    if FIT_ALS[board]:
+        assert run.code == 1, run.out + run.err
+        assert d["status"] == "invalid_cal", d
+        assert "scatter more than sensor noise" in d["message"], d["message"]
+    else:
+        assert run.code == 0, run.out + run.err
 
 
 @each_firmware

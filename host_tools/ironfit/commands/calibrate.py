@@ -156,7 +156,15 @@ def coverage_refusal(coverage: float, hint: str) -> str:
 
 
 def uncertain_refusal(error_deg: float) -> str:
-    """The board's refusal of a fit predicted too far off, as advice."""
+    """The board's refusal of a fit predicted too far off, as advice; below that limit the
+    refusal was for samples that scatter more than sensor noise (with the noise-bias
+    correction: its noise estimate rejected, docs/MODELS.md "When the board refuses")."""
+    if error_deg < ERROR_MAX_DEG:
+        return (
+            "the board refused the fit: its samples scatter more than sensor noise does "
+            "(spikes, or a field that changes as it turns); keep the board away from steel, "
+            "magnets and motors, then calibrate again"
+        )
     return (
         f"the board refused the fit: its predicted error is {error_deg:.2f} degrees, the limit "
         f"{ERROR_MAX_DEG:g}; the samples scatter too much for their number: collect more of "
