@@ -186,13 +186,12 @@ def board_refusal(coverage: float, error_deg: float, als: bool, gated: int = 0,
     board refuses"): "coverage", "uncertain", or None when it takes it. Without ALS a
     coverage below BOARD_COVERAGE_MIN is never enough (the plain fit's noise bias, which the
     prediction leaves out, grows as coverage shrinks); with ALS it is not after its outlier
-    gate kept more than BOARD_PARTIAL_GATED_MAX samples (`gated`) out. With ALS no fit whose
-    own noise estimate ALS rejected as implausible (`noise_rejected`: spikes, or a field
-    that changes) is taken at any coverage."""
+    gate kept more than BOARD_PARTIAL_GATED_MAX samples (`gated`) out. No fit whose noise
+    estimate was rejected as implausible (`noise_rejected`: spikes, or a field that changes;
+    ALS's own, or without ALS auto's from its residual) is taken at any coverage."""
     partial = coverage < BOARD_COVERAGE_MIN
     limit = BOARD_ERROR_PARTIAL_DEG if partial else BOARD_ERROR_MAX_DEG
-    rejected = als and noise_rejected
-    if (rejected or (partial and (not als or gated > BOARD_PARTIAL_GATED_MAX))
+    if (noise_rejected or (partial and (not als or gated > BOARD_PARTIAL_GATED_MAX))
             or not error_deg < limit):
         return "coverage" if partial else "uncertain"
     return None

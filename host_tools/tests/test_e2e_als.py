@@ -202,14 +202,14 @@ def test_a_partial_sweep_too_noisy_to_correct_is_refused_everywhere(board, cli, 
 
 
 @each_firmware
-def test_a_field_that_changes_as_the_board_turns_is_refused_where_als_measures_noise(
-        board, cli, tmp_path):
+def test_a_field_that_changes_as_the_board_turns_is_refused_everywhere(board, cli, tmp_path):
     """The whole sphere, but the field's strength swings by +-10 % as the board turns (a
-    motor or a moving magnet nearby): ALS finds more spread than sensor noise can make,
-    rejects its own estimate (`noise_rejected`), and with the correction no such fit is used:
+    motor or a moving magnet nearby): the spread about the fit is more than sensor noise
+    can make (ALS's own estimate, or without ALS the one auto's residual implies, is above
+    5 % of the samples' RMS distance: `noise_rejected`), so no image uses the fit:
     `invalid_cal uncertain` though the predicted error (0.7 degrees) is below 3 (the fit
-    would be 1.0 to 1.3 degrees off), with advice on the cause. The Uno's default image
-    measures no noise and answers (docs/MODELS.md, "When the board refuses")."""
+    would be 0.9 to 1.3 degrees off), with advice on the cause (docs/MODELS.md, "When the
+    board refuses")."""
     clean = synthetic(tmp_path, n=1600, seed=12).data
     t = clean.truth
     gain = 1.0 + 0.1 * np.sin(2.0 * np.pi * np.arange(clean.mag.shape[0]) / 250.0)
@@ -218,13 +218,10 @@ def test_a_field_that_changes_as_the_board_turns_is_refused_where_als_measures_n
     synth.write(swinging, path)
     run = cli("calibrate", "--port", f"sim:{path}", "--samples", "1200", "--json",
               env=cli_env(board))
+    assert run.code == 1, run.out + run.err
     d = run.json()
-    if FIT_ALS[board]:
-        assert run.code == 1, run.out + run.err
-        assert d["status"] == "invalid_cal", d
-        assert "scatter more than sensor noise" in d["message"], d["message"]
-    else:
-        assert run.code == 0, run.out + run.err
+    assert d["status"] == "invalid_cal", d
+    assert "scatter more than sensor noise" in d["message"], d["message"]
 
 
 @each_firmware

@@ -114,7 +114,7 @@ def test_the_boards_rule_is_the_headers():
         (0.4, 0.3, True, 5, False, "coverage"),  # ... but not after spikes
         (0.4, 0.3, True, 0, True, "coverage"),  # ... nor uncorrected (estimate rejected)
         (0.9, 0.3, True, 0, True, "uncertain"),  # that one at any coverage
-        (0.9, 0.3, False, 0, True, None),  # (without ALS there is no estimate to reject)
+        (0.9, 0.3, False, 0, True, "uncertain"),  # (without ALS: auto's from its residual)
         (0.9, 0.3, True, 500, False, None),  # (nor, on the whole sphere, the gate's count)
         (0.4, 0.3125, True, 0, False, "coverage"),
         (0.4, 5.0, True, 0, False, "coverage"),  # the turn comes first

@@ -1065,3 +1065,27 @@ TEST(FitAuto, TakesTheFrobeniusAnswerAndRemovesMostOfTheNoiseBias) {
   EXPECT_LT(median(by_auto), 0.45 * median(by_name))
       << median(by_auto) << " vs " << median(by_name);
 }
+
+// Auto's fit says when its residual implies more noise than a sensor makes
+// (the per-axis variance 3 residual^2 / ||A_inv||_F^2 above 0.05^2 of the
+// samples' mean square distance from their centre: spikes, a changing
+// field), so the device refuses it; ALS's build says it of its own bound
+// (test_als). The running estimate and named models make no such estimate.
+TEST(FitAuto, SaysWhenTheSpreadIsMoreThanNoise) {
+  Rng rng(66);
+  const double s[3] = {1.3, 1.0, 0.8}, b[3] = {700, -300, 1500};
+  const Truth t = synth::make_truth(3000, s, synth::random_rotation(rng), b);
+  ifit_result r;
+  const ifit_moments wild = moments_of(synth::samples(t, 3000, 0.10, rng));
+  ASSERT_EQ(ifit_fit(&wild, IFIT_MODEL_AUTO, &r), IFIT_OK);
+  EXPECT_EQ(r.noise_rejected, 1);
+  ASSERT_EQ(ifit_fit_estimate(&wild, IFIT_MODEL_AUTO, &r), IFIT_OK);
+  EXPECT_EQ(r.noise_rejected, 0);
+#if !IFIT_ALS
+  ASSERT_EQ(ifit_fit(&wild, IFIT_MODEL_FULL, &r), IFIT_OK);
+  EXPECT_EQ(r.noise_rejected, 0);
+#endif
+  const ifit_moments calm = moments_of(synth::samples(t, 3000, 0.03, rng));
+  ASSERT_EQ(ifit_fit(&calm, IFIT_MODEL_AUTO, &r), IFIT_OK);
+  EXPECT_EQ(r.noise_rejected, 0);
+}

@@ -180,11 +180,10 @@ static IFIT_NOINLINE uint8_t distrust(const ifit_result *res, uint16_t gated) {
   const uint8_t partial = float_high(&res->coverage) < IFIT_DEV_COV_MIN_HIGH;
   /* without IFIT_ALS partial coverage is never enough: the uncorrected
    * fit's noise bias, which the prediction leaves out, grows as it shrinks;
-   * with it, not after spikes (IFIT_DEV_PARTIAL_GATED_MAX). And with it no
-   * fit whose noise estimate ALS rejected is used (the spread is more than
+   * with it, not after spikes (IFIT_DEV_PARTIAL_GATED_MAX). And no fit
+   * whose noise estimate was rejected is used (the spread is more than
    * sensor noise: spikes, or a field that changes) */
-  const uint8_t rejected = IFIT_ALS && res->noise_rejected;
-  if (!rejected && !(partial && (!IFIT_ALS || gated > IFIT_DEV_PARTIAL_GATED_MAX)) &&
+  if (!res->noise_rejected && !(partial && (!IFIT_ALS || gated > IFIT_DEV_PARTIAL_GATED_MAX)) &&
       float_high(&res->error_deg) < (partial ? IFIT_DEV_ERR_PARTIAL_HIGH : IFIT_DEV_ERR_MAX_HIGH)) {
     return IFIT_REC_OK;
   }

@@ -27,12 +27,13 @@ static uint8_t params(ifit_model model) {
 /* Covariance eigenvalue ratios below this mean a line / a plane. */
 #define IFIT_FLAT_RATIO 1.0e-3f
 
-#if IFIT_ALS
-/* The most per-axis noise ALS's own estimate may claim, squared, as a
- * share of the samples' mean square distance from their centre (0.05^2):
- * above it the spread is spikes or a moving field, not sensor noise, and
- * the fit is the uncorrected one. */
+/* The most per-axis noise a noise estimate may claim, squared, as a share
+ * of the samples' mean square distance from their centre (0.05^2): above
+ * it the spread is spikes or a moving field, not sensor noise (the result
+ * says noise_rejected); ALS's fit is then the uncorrected one. */
 #define IFIT_NOISE_MAX_REL2 2.5e-3f
+
+#if IFIT_ALS
 
 /* The noise variance bound: a bisection of [0, 2 GRID steps], a GRID step
  * being 1/GRID of trace(cov) / 3 (at least the covariance's smallest
@@ -308,6 +309,8 @@ IFIT_NOINLINE static uint8_t definite(const ifit_wmom *w, float s2) {
 static void denoise_auto(ifit_centred *cd, ifit_result *out) {
   const float res = out->residual_rms, err = out->error_deg;
   float s2 = 3.0f * res * res / ifit_dot(out->a_inv, out->a_inv, 9);
+  /* more than sensor noise, as ALS's bound would say (the device refuses it) */
+  out->noise_rejected = s2 > IFIT_NOISE_MAX_REL2 * squares(cd->mu, 3);
   cd->error_wanted = 0;
   for (uint8_t t = 0;; t++) {
     cd->noise_est = t < 3 ? s2 : 0.0f;

@@ -107,8 +107,9 @@ typedef struct {
   uint8_t  reason;          /* IFIT_REASON_* */
   uint8_t  branch;          /* IFIT_BRANCH_* */
   uint16_t n;               /* samples used */
-  uint8_t  noise_rejected;  /* IFIT_ALS: 1 if its own noise estimate was implausible (the
-                               spread is more than sensor noise), so the fit is uncorrected */
+  uint8_t  noise_rejected;  /* 1 if the noise estimate was implausible, the spread more than
+                               sensor noise: with IFIT_ALS its own (the fit is then
+                               uncorrected), without it auto's (the one its residual implies) */
   uint8_t  reserved;
   float    a_inv[9];        /* row-major 3x3, 1 / input unit: h = A_inv (m - b) */
   float    b[3];            /* hard iron, input units */
