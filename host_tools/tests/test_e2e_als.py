@@ -56,6 +56,17 @@ def on_board(image: str, **options: object) -> AbstractContextManager[SimBoard]:
     return sim_board(image.partition("-")[0], firmware=elf(image), **options)
 
 
+def refused(cli, image: str, path: Path, samples: int) -> dict:
+    """`ironfit calibrate` of the recording at `path` to `samples` taken, which the board
+    must refuse (exit status 1, `invalid_cal`): the JSON it printed."""
+    run = cli("calibrate", "--port", f"sim:{path}", "--samples", str(samples), "--json",
+              env=cli_env(image))
+    assert run.code == 1, run.out + run.err
+    d = run.json()
+    assert d["status"] == "invalid_cal", d
+    return d
+
+
 @each_firmware
 def test_info_says_which_fit_the_firmware_runs(board, cli):
     run = cli("info", "--port", "sim", "--json", env=cli_env(board))
@@ -177,11 +188,7 @@ def test_a_partial_sweep_with_spikes_is_refused_everywhere(board, cli, tmp_path)
     board refuses partial coverage once its gate kept more than BOARD_PARTIAL_GATED_MAX
     samples out (docs/MODELS.md, "When the board refuses"), and says which way to turn."""
     rec = synthetic(tmp_path, n=900, seed=3, noise=0.001, coverage="band", outliers=0.02)
-    run = cli("calibrate", "--port", f"sim:{rec.path}", "--samples", "600", "--json",
-              env=cli_env(board))
-    assert run.code == 1, run.out + run.err
-    d = run.json()
-    assert d["status"] == "invalid_cal" and "turn the board" in d["message"], d
+    assert "turn the board" in refused(cli, board, rec.path, 600)["message"]
 
 
 @each_firmware
@@ -194,11 +201,7 @@ def test_a_partial_sweep_too_noisy_to_correct_is_refused_everywhere(board, cli, 
     (docs/MODELS.md, "When the board refuses")."""
     rec = synthetic(tmp_path, n=4600, seed=1, noise=0.03, coverage="band",
                     axes=(1.5, 1.5**0.5, 1.0))
-    run = cli("calibrate", "--port", f"sim:{rec.path}", "--samples", "4500", "--json",
-              env=cli_env(board))
-    assert run.code == 1, run.out + run.err
-    d = run.json()
-    assert d["status"] == "invalid_cal" and "turn the board" in d["message"], d
+    assert "turn the board" in refused(cli, board, rec.path, 4500)["message"]
 
 
 @each_firmware
@@ -216,12 +219,7 @@ def test_a_field_that_changes_as_the_board_turns_is_refused_everywhere(board, cl
     swinging = replace(clean, mag=np.rint(t.b + (clean.mag - t.b) * gain[:, None]).astype(np.int64))
     path = tmp_path / "swinging.csv"
     synth.write(swinging, path)
-    run = cli("calibrate", "--port", f"sim:{path}", "--samples", "1200", "--json",
-              env=cli_env(board))
-    assert run.code == 1, run.out + run.err
-    d = run.json()
-    assert d["status"] == "invalid_cal", d
-    assert "scatter more than sensor noise" in d["message"], d["message"]
+    assert "scatter more than sensor noise" in refused(cli, board, path, 1200)["message"]
 
 
 @each_firmware

@@ -61,7 +61,7 @@ TEST(AlsBound, NoiselessDataGiveTheRoundingNoise) {
 
 // A spread above 5% of the field is not believed to be sensor noise: the
 // bound says so (-1), and the fit is the uncorrected one and says so too
-// (noise_rejected, which makes the device refuse partial coverage).
+// (noise_rejected, which makes the device refuse the fit).
 TEST(AlsBound, AnImplausibleSpreadIsRejectedAndSaid) {
   synth::Rng rng(65);
   const synth::Truth t = shape(rng, 3000);

@@ -328,9 +328,9 @@ static void denoise_auto(ifit_centred *cd, ifit_result *out) {
 
 /* ALS's own noise estimate for the raw centred moments (input units^2):
  * the largest s2 for which the full model's S(s2') is positive definite on
- * all of [0, s2] (0 if even the raw S is not), if plausible, else -1. The
- * moments are left corrected by some s2'. Out of line: its scatter matrix is gone
- * before a solve's frame is made. */
+ * all of [0, s2] (0 if even the raw S is not), if plausible, else -1.
+ * The moments are left corrected by some s2'. Out of line: its scatter
+ * matrix is gone before a solve's frame is made. */
 IFIT_NOINLINE float ifit_noise_bound(ifit_centred *cd) {
   ifit_wmom w;
   const float sq = squares(cd->mu, 3);
@@ -431,8 +431,8 @@ static ifit_status fit_work(const ifit_moments *m, ifit_model model, ifit_result
         if (final && model != IFIT_MODEL_PLANAR &&
             !(is_auto && shape_st == IFIT_E_COPLANAR)) {
           const float bound = ifit_noise_bound(cd);
-          /* implausible: no correction, and the device is told (partial
-           * coverage then needs what it needs without ALS) */
+          /* implausible: no correction, and the result says so (the
+           * device refuses such a fit) */
           out->noise_rejected = bound < 0.0f;
           cd->noise_est = ifit_max(0.0f, bound);
           /* the bound moved the moments: exactly raw again for the checks,
