@@ -10,7 +10,8 @@ sample count and spike rate, how often does a firmware *answer* (take a
 calibration it would use) that is worse than 1 or 5 degrees? A refusal is safe (the
 calibration in use stays); a wrong answer is not. The board's path is the suite's:
 ironfit.baselines.ironfit_core (the engine's warm-up and outlier gate, the C core, the
-board's refusals, docs/MODELS.md "When the board refuses"), on the suite's generator
+board's refusals, docs/MODELS.md "When the board refuses", and the record's field check),
+on the suite's generator
 (bench/accuracy/suite.py: field 6,000 counts, dip 60 degrees, hard iron +-2,000). How
 to read it: docs/ACCURACY.md, "Stress run".
 """

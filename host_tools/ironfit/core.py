@@ -70,7 +70,7 @@ class Result(ctypes.Structure):
         ("reason", ctypes.c_uint8),
         ("branch", ctypes.c_uint8),
         ("n", ctypes.c_uint16),
-        ("noise_rejected", ctypes.c_uint8),  # IFIT_ALS: its noise estimate was implausible
+        ("noise_rejected", ctypes.c_uint8),  # the noise estimate was implausible (ironfit.h)
         ("reserved", ctypes.c_uint8),
         ("a_inv", ctypes.c_float * 9),
         ("b", ctypes.c_float * 3),
